@@ -31,7 +31,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from fuzzy_acs_jax import colony, maps, presets, problem
-from fuzzy_acs_jax.planner import versions
+from fuzzy_acs_jax.io import versions
 from fuzzy_acs_jax.reference_numpy import solve_numpy
 from fuzzy_acs_jax.sweep import batched_solve
 

@@ -28,7 +28,7 @@ import jax
 import numpy as np
 
 from fuzzy_acs_jax import maps, optimum, presets, problem
-from fuzzy_acs_jax.planner import versions
+from fuzzy_acs_jax.io import versions
 from fuzzy_acs_jax.sweep import gap_summary, sweep
 
 HERE = os.path.dirname(os.path.abspath(__file__))

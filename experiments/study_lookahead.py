@@ -16,7 +16,7 @@ import numpy as np
 from fuzzy_acs_jax import maps, optimum, problem
 from fuzzy_acs_jax.following import THESIS_PURSUIT, horizon_for
 from fuzzy_acs_jax.kinematics import DiffDrive
-from fuzzy_acs_jax.planner import versions
+from fuzzy_acs_jax.io import versions
 from fuzzy_acs_jax.pursuit import PursuitConfig, distance_field_px, pad_path, rollout
 
 

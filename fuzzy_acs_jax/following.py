@@ -22,18 +22,14 @@ import numpy as np
 
 from . import maps as maps_lib
 from .kinematics import DiffDrive
-from .planner import PlanResult, versions, write_json_atomic
+from .io import finite_or_none, versions, write_json_atomic
+from .planner import PlanResult
 from .pursuit import PursuitConfig, PursuitParams, distance_field_px, pad_path, rollout, validate_path
 
 __all__ = ["FollowResult", "follow", "THESIS_PURSUIT", "horizon_for"]
 
 #: Controller defaults for the thesis robot (see the module docstring and the lookahead study).
 THESIS_PURSUIT = PursuitParams(lookahead_m=0.2, v_m_s=0.3, max_omega=2.0, goal_radius_m=0.1)
-
-
-def _none_if_nan(x):
-    x = float(x)
-    return x if math.isfinite(x) else None
 
 
 def horizon_for(waypoints_px, resolution_m: float, params: PursuitParams, dt: float) -> int:
@@ -90,7 +86,7 @@ class FollowResult:
 
     def to_json(self) -> dict:
         def fields(obj):
-            return {f.name: (v if isinstance(v := getattr(obj, f.name), (str, bool, int)) else _none_if_nan(v))
+            return {f.name: (v if isinstance(v := getattr(obj, f.name), (str, bool, int)) else finite_or_none(v))
                     for f in dataclasses.fields(obj)}
 
         return {
@@ -196,7 +192,7 @@ def follow(
     poses = np.asarray(traj.poses[:steps], dtype=np.float64)
     poses_px = np.column_stack([poses[:, 0] / res, poses[:, 1] / res, poses[:, 2]])
     metrics = {f.name: (bool(getattr(met, f.name)) if np.asarray(getattr(met, f.name)).dtype == bool
-                        else int(getattr(met, f.name)) if f.name == "steps" else _none_if_nan(getattr(met, f.name)))
+                        else int(getattr(met, f.name)) if f.name == "steps" else finite_or_none(getattr(met, f.name)))
                for f in dataclasses.fields(met)}
     return FollowResult(
         waypoints_px=clean, poses_px=poses_px, times_s=config.dt * np.arange(1, steps + 1),

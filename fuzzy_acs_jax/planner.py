@@ -11,65 +11,21 @@ Everything is validated before anything compiles; an unreachable goal is a resul
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
-import os
-import platform
-import tempfile
 import time
 
 import jax
 import numpy as np
 
 from . import maps as maps_lib
+from .io import finite_or_none, versions, write_json_atomic
 from .colony import ColonyResult, check_seed, resolve_evaporation, solve
 from .optimum import OptimumResult, fewest_moves, optimal_path
 from .params import ColonyConfig, Params, validate_config, validate_params
 from .presets import get_preset
 from .problem import Problem, build_problem
 
-__all__ = ["PlanResult", "plan", "plan_problem", "versions", "write_json_atomic"]
-
-
-def versions() -> dict:
-    import jaxlib
-    from importlib.metadata import PackageNotFoundError, version
-
-    try:
-        pkg = version("fuzzy-acs-jax")
-    except PackageNotFoundError:
-        pkg = "unknown"
-    dev = jax.devices()[0]
-    return {"fuzzy_acs_jax": pkg, "jax": jax.__version__, "jaxlib": jaxlib.__version__,
-            "numpy": np.__version__, "python": platform.python_version(),
-            "device": f"{dev.platform}:{getattr(dev, 'device_kind', '')}"}
-
-
-def write_json_atomic(path: str, obj) -> None:
-    """Writes JSON to a temporary file beside ``path``, then renames: complete or absent."""
-    path = os.fspath(path)
-    folder = os.path.dirname(os.path.abspath(path))
-    os.makedirs(folder, exist_ok=True)
-    text = json.dumps(obj, indent=2, allow_nan=False) + "\n"  # fails before any file is touched
-    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".json", dir=folder)
-    try:
-        umask = os.umask(0)
-        os.umask(umask)
-        os.fchmod(fd, 0o666 & ~umask)  # mkstemp makes 0600; a result file is an ordinary file
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
-def _finite_or_none(x):
-    x = float(x)
-    return x if math.isfinite(x) else None
+__all__ = ["PlanResult", "plan", "plan_problem"]
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -126,16 +82,16 @@ class PlanResult:
 
     def to_json(self) -> dict:
         col = self.colony
-        hist = [] if col is None else [_finite_or_none(v) for v in np.asarray(col.best_history)]
+        hist = [] if col is None else [finite_or_none(v) for v in np.asarray(col.best_history)]
         return {
             "success": bool(self.success),
             "reason": self.reason,
-            "length": _finite_or_none(self.length) if self.success else None,
+            "length": finite_or_none(self.length) if self.success else None,
             "waypoints": np.asarray(self.waypoints).round(6).tolist(),
             "cost_history": hist,
-            "iter_best_history": [] if col is None else [_finite_or_none(v) for v in np.asarray(col.iter_best_history)],
+            "iter_best_history": [] if col is None else [finite_or_none(v) for v in np.asarray(col.iter_best_history)],
             "n_paths": [] if col is None else np.asarray(col.n_paths).tolist(),
-            "optimal_length": None if self.optimal_length is None else _finite_or_none(self.optimal_length),
+            "optimal_length": None if self.optimal_length is None else finite_or_none(self.optimal_length),
             "optimal_waypoints": None if self.optimum is None else np.asarray(self.optimum.waypoints).tolist(),
             "gap_percent": self.gap_percent,
             "seed": self.seed,

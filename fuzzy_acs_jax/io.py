@@ -1,0 +1,61 @@
+"""Provenance and files: package versions, the device, and atomic JSON writes for every command.
+
+Results written to disk are complete or absent: :func:`write_json_atomic` writes a temporary
+file beside the target, fsyncs it and renames it into place.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import platform
+import tempfile
+
+import jax
+import numpy as np
+
+__all__ = ["versions", "write_json_atomic", "finite_or_none"]
+
+
+def versions() -> dict:
+    """Package versions, Python and the default device, for every result file and table."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    import jaxlib
+
+    try:
+        pkg = version("fuzzy-acs-jax")
+    except PackageNotFoundError:
+        pkg = "unknown"
+    dev = jax.devices()[0]
+    return {"fuzzy_acs_jax": pkg, "jax": jax.__version__, "jaxlib": jaxlib.__version__,
+            "numpy": np.__version__, "python": platform.python_version(),
+            "device": f"{dev.platform}:{getattr(dev, 'device_kind', '')}"}
+
+
+def finite_or_none(x):
+    """A float for JSON: None where it is NaN or infinite (JSON has neither)."""
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def write_json_atomic(path: str, obj) -> None:
+    """Writes JSON to a temporary file beside ``path``, then renames: complete or absent."""
+    path = os.fspath(path)
+    folder = os.path.dirname(os.path.abspath(path))
+    os.makedirs(folder, exist_ok=True)
+    text = json.dumps(obj, indent=2, allow_nan=False) + "\n"  # fails before any file is touched
+    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".json", dir=folder)
+    try:
+        umask = os.umask(0)
+        os.umask(umask)
+        os.fchmod(fd, 0o666 & ~umask)  # mkstemp makes 0600; a result file is an ordinary file
+        with os.fdopen(fd, "w") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
