@@ -159,21 +159,24 @@ def test_rays_see_the_right_distance():
 
 
 @pytest.mark.parametrize("kwargs, match", [
-    (dict(spacing=0), "spacing must be > 0"),
-    (dict(spacing=-3), "spacing must be > 0"),
-    (dict(spacing=2.5), "spacing must be an integer"),
-    (dict(radius=0), "radius must be > 0"),
+    (dict(spacing=0), r"spacing = 0 is outside the allowed range \[1, inf\)"),
+    (dict(spacing=-3), r"spacing = -3 is outside the allowed range \[1, inf\)"),
+    (dict(spacing=2.5), "spacing must be an integer, got 2.5"),
+    (dict(radius=0), r"radius = 0.0 is outside the allowed range \(0, inf\)"),
+    (dict(radius="far"), "radius must be a number, got 'far'"),
     (dict(radius=5, spacing=10), r"radius \(5 px\) must be >= spacing"),
-    (dict(robot_radius=-1), "robot_radius must be >= 0"),
-    (dict(radius=float("nan")), "radius must be finite"),
-    (dict(start=(-1, 50)), "outside the map"),
+    (dict(robot_radius=-1), r"robot_radius = -1.0 is outside the allowed range \[0, inf\)"),
+    (dict(radius=float("nan")), r"radius = nan is outside the allowed range \(0, inf\)"),
+    (dict(n_rays=4), r"n_rays = 4 is outside the allowed range \[8, inf\)"),
+    (dict(ray_range=0.5), r"ray_range = 0.5 is outside the allowed range \[1, "),
+    (dict(start=(-1, 50)), r"outside the map .* \(379 x 275 px\): allowed x in \[0, 378\], y in \[0, 274\]"),
     (dict(start=(50, 400)), "outside the map"),
     (dict(goal=(0, 0)), "inside an obstacle"),
     (dict(goal=(250, 263)), "within the robot radius"),
-    (dict(start=(float("nan"), 3)), "start x must be finite"),
+    (dict(start=(float("nan"), 3)), "start x must be an integer, got nan"),
     (dict(goal=(50, 50)), "same point"),
     (dict(start=5), "start must be a pair"),
-    (dict(radius=1000), "must be <= the map's diagonal"),
+    (dict(radius=1000), r"must be <= the map's diagonal \(468.3 px, 379 x 275 px map\)"),
 ])
 def test_bad_requests(kwargs, match):
     args = dict(start=(50, 50), goal=(250, 250), spacing=10, radius=150, robot_radius=10)
@@ -188,3 +191,73 @@ def test_all_blocked_after_inflation():
     occ[4, 4] = True
     with pytest.raises(ProblemError, match="no free cell"):
         problem.build_problem(maps.from_array(occ), (0, 0), (8, 8), spacing=1, radius=3, robot_radius=20)
+
+
+def check_full_stencil_against_brute_force(prob):
+    """Every stencil slot (and the goal slot) of every node is a compact move iff the brute-force
+    collision rule allows it, the target is within the radius, is not the start, and the source is
+    not the goal; the compact table holds exactly those moves."""
+    g = jax.device_get(prob.graph)
+    xy, anchor = g.xy.astype(int), g.anchor.astype(int)
+    n, n_full = g.full_slot.shape
+    n_off, start, goal = n_full - 1, int(g.start), int(g.goal)
+    lat_of = {tuple(p): i for i, p in enumerate(xy[:prob.n_lattice].tolist())}
+    assert len(prob.offsets) == n_off
+    for i in range(n):
+        expected = {}
+        for k, (di, dj) in enumerate(prob.offsets.tolist()):
+            t = lat_of.get(((anchor[i, 0] + di) * prob.spacing, (anchor[i, 1] + dj) * prob.spacing))
+            if t is not None and t not in (i, start) and i != goal and math.dist(xy[i], xy[t]) <= prob.radius:
+                expected[k] = t if problem.segment_feasible(prob.inflated, xy[i], xy[t]) else None
+        if goal >= prob.n_lattice and i != goal and math.dist(xy[i], xy[goal]) <= prob.radius:
+            expected[n_off] = goal if problem.segment_feasible(prob.inflated, xy[i], xy[goal]) else None
+        moves = {k: t for k, t in expected.items() if t is not None}
+        got = {k: int(g.nbr[i, s]) for k, s in enumerate(g.full_slot[i].tolist()) if s >= 0}
+        assert got == moves, (i, xy[i])
+        assert sorted(g.nbr[i][g.nbr[i] >= 0].tolist()) == sorted(moves.values())
+        assert g.goal_slot[i] == (g.full_slot[i, n_off] if goal >= prob.n_lattice else
+                                  next((s for s in range(g.nbr.shape[1]) if g.nbr[i, s] == goal), -1))
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_full_stencil_with_off_lattice_start_and_goal_equals_brute_force(seed):
+    rng = np.random.default_rng(seed)
+    occ = rng.random((21, 27)) < 0.2
+    free = np.argwhere(~maps.inflate(occ, 1))
+    off = free[(free[:, 0] % 2 == 1) | (free[:, 1] % 2 == 1)]  # (row, col) not both even: off the lattice
+    a, b = off[rng.choice(len(off), 2, replace=False)]
+    prob = problem.build_problem(maps.from_array(occ), (a[1], a[0]), (b[1], b[0]), spacing=2, radius=6.5,
+                                 robot_radius=1, n_rays=8)
+    assert int(prob.graph.start) == prob.n_lattice and int(prob.graph.goal) == prob.n_lattice + 1
+    check_full_stencil_against_brute_force(prob)
+
+
+def test_full_stencil_small_problem_equals_brute_force(small_problem):
+    check_full_stencil_against_brute_force(small_problem)
+
+
+def _digest(a) -> str:
+    import hashlib
+    return hashlib.sha256(np.ascontiguousarray(np.asarray(a), dtype="<i4").tobytes()).hexdigest()[:16]
+
+
+# sha256 (first 16 hex digits) of the integer MoveGraph arrays as little-endian int32, recorded
+# before build_problem was split into helpers (issue 6); floats are left out (XLA may differ by
+# platform), their construction is covered by the brute-force tests above.
+GOLDEN = {
+    "thesis": dict(start=96, goal=352, nbr="dd22501127afd3e6", full_slot="503f26381b75ab66",
+                   goal_slot="ac9955a6e30572b2", anchor="4ecd9896ae9c1b4b", off_index="1199fca7d1781f95"),
+    "thesis_off_lattice": dict(start=384, goal=385, nbr="1548b0a5106653b5", full_slot="a80baac701cc0f82",
+                               goal_slot="11a2c5cfbb20971f", anchor="d86e7cc3dc1116ba",
+                               off_index="1199fca7d1781f95"),
+}
+
+
+@pytest.mark.parametrize("case, start, goal", [("thesis", (50, 50), (250, 250)),
+                                               ("thesis_off_lattice", (53, 47), (251, 248))])
+def test_builtin_move_tables_unchanged(case, start, goal, thesis_problem):
+    prob = (thesis_problem if case == "thesis" else
+            problem.build_problem(maps.builtin_map(), start, goal, spacing=10, radius=150, robot_radius=10))
+    g = jax.device_get(prob.graph)
+    got = {k: (int(getattr(g, k)) if k in ("start", "goal") else _digest(getattr(g, k))) for k in GOLDEN[case]}
+    assert got == GOLDEN[case]
