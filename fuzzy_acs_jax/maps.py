@@ -233,7 +233,12 @@ _MOVINGAI_BLOCKED = frozenset("@OTW")
 
 
 def load_movingai(path, resolution_m: float = 1.0) -> OccupancyMap:
-    """Loads a MovingAI ``.map`` file (``type octile``, ``height``, ``width``, ``map``, rows)."""
+    """Loads a MovingAI ``.map`` file (``type octile``, ``height``, ``width``, ``map``, rows).
+
+    The grid must be exactly ``height`` rows of ``width`` characters (blank lines at the end of
+    the file are ignored); anything else is a :class:`MapError` naming the header value and the
+    count found, never a silently cut or padded map.
+    """
     path = _check_file(path)
     with open(path, encoding="ascii", errors="replace") as fh:
         lines = [ln.rstrip("\r\n") for ln in fh]
@@ -250,10 +255,19 @@ def load_movingai(path, resolution_m: float = 1.0) -> OccupancyMap:
         h, w = int(header["height"]), int(header["width"])
     except ValueError:
         raise MapError(f"map file {path!r}: height/width must be integers, got {header}") from None
-    rows = lines[i + 1 : i + 1 + h]
-    if len(rows) != h or any(len(r) < w for r in rows):
-        raise MapError(f"map file {path!r}: expected {h} rows of {w} characters")
-    grid = np.array([list(r[:w]) for r in rows])
+    if h < 1 or w < 1:
+        raise MapError(f"map file {path!r}: header width {w} x height {h} must both be >= 1")
+    rows = lines[i + 1 :]
+    while rows and not rows[-1].strip():  # blank lines at the end of the file are not grid rows
+        rows.pop()
+    if len(rows) != h:
+        raise MapError(f"map file {path!r}: header height {h} but {len(rows)} grid rows found "
+                       f"(expected {w} x {h} characters)")
+    bad = [k for k, r in enumerate(rows) if len(r) != w]
+    if bad:
+        raise MapError(f"map file {path!r}: header width {w} but grid row {bad[0]} has {len(rows[bad[0]])} "
+                       f"characters ({len(bad)} of {h} rows differ)")
+    grid = np.array([list(r) for r in rows])
     unknown = set(np.unique(grid)) - _MOVINGAI_FREE - _MOVINGAI_BLOCKED
     if unknown:
         raise MapError(f"map file {path!r}: unknown terrain characters {sorted(unknown)}")

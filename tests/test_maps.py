@@ -130,3 +130,31 @@ def test_matrix_accepts_only_zeros_and_ones(tmp_path):
         p.write_text(text)
         with pytest.raises(maps.MapError, match="values must be 0 or 1"):
             maps.load_map(str(p))
+
+
+def _write_map(tmp_path, height, width, rows, name="m.map"):
+    p = tmp_path / name
+    p.write_text(f"type octile\nheight {height}\nwidth {width}\nmap\n" + "".join(r + "\n" for r in rows))
+    return str(p)
+
+
+def test_movingai_reads_exactly_the_header_grid(tmp_path):
+    m = maps.load_map(_write_map(tmp_path, 2, 3, ["..@", "T.G", "", ""]))  # trailing blank lines are fine
+    assert (m.width, m.height) == (3, 2)
+    np.testing.assert_array_equal(m.occupied, [[False, False, True], [True, False, False]])
+
+
+@pytest.mark.parametrize("height, width, rows, match", [
+    # more rows than the header: used to be cut to the header silently (a goal there was "outside")
+    (2, 3, ["...", "...", "..@"], r"header height 2 but 3 grid rows found"),
+    (3, 3, ["...", "..."], r"header height 3 but 2 grid rows found"),
+    (2, 3, ["....", "..."], r"header width 3 but grid row 0 has 4 characters \(1 of 2 rows differ\)"),
+    (2, 3, ["...", ".."], r"header width 3 but grid row 1 has 2 characters"),
+    (3, 3, ["...", "", "..."], r"header width 3 but grid row 1 has 0 characters"),
+    (0, 3, [], r"header width 3 x height 0 must both be >= 1"),
+])
+def test_movingai_rejects_a_grid_that_differs_from_its_header(tmp_path, height, width, rows, match):
+    path = _write_map(tmp_path, height, width, rows)
+    with pytest.raises(maps.MapError, match=match) as err:
+        maps.load_map(path)
+    assert path in str(err.value)
