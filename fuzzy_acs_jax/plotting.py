@@ -5,7 +5,9 @@ import os
 
 import numpy as np
 
-__all__ = ["plot_plan", "draw_map", "draw_pheromone", "plot_follow", "animate_follow"]
+__all__ = ["plot_plan", "draw_map", "draw_pheromone", "plot_follow", "animate_follow", "pose_clearance_m"]
+
+_PHEROMONE = (0.0, 0.55, 0.6)  # teal: apart from the paths (red, green), start (blue) and goal (orange)
 
 
 def _plt():
@@ -31,36 +33,60 @@ def draw_map(ax, problem):
     ax.set_ylabel("y (px)")
 
 
-def draw_pheromone(ax, problem, tau, top: int = 400):
-    """The ``top`` strongest trails as lines whose opacity grows with the pheromone.
+def draw_pheromone(ax, problem, tau, top: int = 400) -> int:
+    """The ``top`` trails carrying pheromone above the untouched level, wider and darker when stronger.
 
-    Edges still at the most common value (never touched by an ant since the start, or evaporated
-    alike) are background and not drawn, so ties do not fill the figure with arbitrary edges.
+    The untouched level is the most common value (edges no ant has reinforced since the start;
+    the lazy evaporation keeps them equal, up to rounding): those edges are background and are
+    not drawn, so ties do not fill the figure with arbitrary edges. The others are drawn under
+    the paths with width and opacity growing with log(tau / background). With the ``acs1997``
+    variant (the ``default`` preset) the local update pulls every explored edge back to tau0, so
+    only the best trail carries pheromone: it is drawn as a wide band under the best path.
+
+    Returns:
+      the number of edges drawn.
     """
     from matplotlib.collections import LineCollection
 
-    tau = np.asarray(tau)
+    tau = np.asarray(tau, dtype=np.float64)
     nbr = np.asarray(problem.graph.nbr)
     xy = np.asarray(problem.graph.xy)
-    valid = nbr >= 0
-    if valid.any():
-        values, counts = np.unique(tau[valid], return_counts=True)
-        valid &= tau != values[np.argmax(counts)]
-    vals = np.where(valid, tau, -np.inf).ravel()
-    top = min(top, int(valid.sum()))
-    if top == 0:
-        return
-    idx = np.argpartition(-vals, top - 1)[:top]
+    valid = (nbr >= 0) & np.isfinite(tau) & (tau > 0)
+    if not valid.any():
+        return 0
+    # Most common level, binned at 1e-4 relative so rounding noise does not split the background.
+    bins = np.round(np.log(tau[valid]) / 1e-4)
+    values, counts = np.unique(bins, return_counts=True)
+    background = float(np.max(tau[valid][bins == values[np.argmax(counts)]]))
+    above = valid & (tau > background * (1.0 + 1e-4))
+    n = min(top, int(above.sum()))
+    if n == 0:
+        return 0
+    vals = np.where(above, tau, -np.inf).ravel()
+    idx = np.argpartition(-vals, n - 1)[:n]
     rows, cols = np.unravel_index(idx, nbr.shape)
     v = tau[rows, cols]
-    lo, hi = float(v.min()), float(v.max())
-    strength = np.ones_like(v) if hi <= lo else (v - lo) / (hi - lo)
+    rel = np.log(v / background)
+    strength = rel / max(float(rel.max()), 1e-12)
+    order = np.argsort(strength)  # strongest drawn last, on top
+    rows, cols, strength = rows[order], cols[order], strength[order]
     segs = np.stack([xy[rows], xy[nbr[rows, cols]]], axis=1)
-    colors = np.zeros((len(v), 4))
-    colors[:, 1] = 0.45
-    colors[:, 2] = 0.1
-    colors[:, 3] = 0.05 + 0.6 * strength
-    ax.add_collection(LineCollection(segs, colors=colors, linewidths=0.5 + 2.0 * strength, zorder=2))
+    colors = np.zeros((n, 4))
+    colors[:, :3] = _PHEROMONE
+    colors[:, 3] = 0.2 + 0.55 * strength
+    ax.add_collection(LineCollection(segs, colors=colors, linewidths=1.0 + 6.0 * strength, zorder=1.5,
+                                     capstyle="round"))
+    ax.plot([], [], "-", color=_PHEROMONE, lw=5, alpha=0.6,
+            label=f"pheromone above background ({n}{'' if n == int(above.sum()) else ' strongest'} edges)")
+    return n
+
+
+def _legend_below(ax, ncol: int = 3):
+    """A legend under the axes (outside them), so it never hides the map."""
+    handles, labels = ax.get_legend_handles_labels()
+    if handles:
+        ax.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, -0.11), ncol=ncol, fontsize=8,
+                  frameon=False)
 
 
 def plot_plan(result, path: str | None = None, *, dpi: int = 120):
@@ -74,7 +100,7 @@ def plot_plan(result, path: str | None = None, *, dpi: int = 120):
     """
     plt = _plt()
     prob = result.problem
-    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(13, 5.2), gridspec_kw={"width_ratios": [1.45, 1]})
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(13, 6.0), gridspec_kw={"width_ratios": [1.45, 1]})
     draw_map(ax, prob)
     if result.colony is not None:
         draw_pheromone(ax, prob, result.colony.tau)
@@ -90,7 +116,7 @@ def plot_plan(result, path: str | None = None, *, dpi: int = 120):
     if not result.success:
         title += " - no path"
     ax.set_title(title)
-    ax.legend(loc="lower right", fontsize=8, framealpha=0.9)
+    _legend_below(ax, ncol=3)
 
     col = result.colony
     if col is not None:
@@ -107,7 +133,7 @@ def plot_plan(result, path: str | None = None, *, dpi: int = 120):
         ax3.step(it, col.n_paths, where="mid", color="tab:purple", alpha=0.5, lw=1)
         ax3.set_ylabel("distinct ant paths (trails)", color="tab:purple")
         ax3.set_ylim(0, max(int(np.max(col.n_paths)), 1) + 1)
-        ax2.legend(loc="upper right", fontsize=8)
+        _legend_below(ax2, ncol=3)
     else:
         ax2.text(0.5, 0.5, result.reason, ha="center", va="center", wrap=True, transform=ax2.transAxes)
     ax2.set_title("convergence")
@@ -122,12 +148,56 @@ def _save(fig, path, dpi):
     folder = os.path.dirname(os.path.abspath(path))
     os.makedirs(folder, exist_ok=True)
     tmp = os.path.join(folder, f".tmp-{os.getpid()}-{os.path.basename(path)}")
-    fig.savefig(tmp, dpi=dpi, format=os.path.splitext(path)[1].lstrip(".") or "png")
+    # bbox "tight": the legends sit outside the axes and must not be cut off.
+    fig.savefig(tmp, dpi=dpi, format=os.path.splitext(path)[1].lstrip(".").lower() or "png", bbox_inches="tight",
+                pad_inches=0.15)
     os.replace(tmp, path)
     plt.close(fig)
 
 
-def _draw_follow_map(ax, result):
+def pose_clearance_m(result) -> np.ndarray:
+    """Footprint clearance [m] of the start pose and every driven pose of a ``FollowResult``.
+
+    The rollout's rule (negative = the disk overlaps a blocked pixel or leaves the map): the
+    bilinear distance field at the centre minus half a pixel, capped by the distance to the map
+    edge, times the resolution, minus the footprint radius. f64 here, f32 in the rollout.
+
+    Returns:
+      float [1 + steps]: the start pose first.
+    """
+    from . import maps as maps_lib
+
+    occ = np.asarray(result.map.occupied, bool)
+    h, w = occ.shape
+    dist = np.minimum(maps_lib.distance_field(occ).astype(np.float64), float(h + w))
+    pts = np.vstack([np.asarray(result.start_pose_px, np.float64)[None, :2], np.asarray(result.poses_px)[:, :2]])
+    px, py = pts[:, 0], pts[:, 1]
+    x, y = np.clip(px, 0.0, w - 1.0), np.clip(py, 0.0, h - 1.0)
+    x0 = np.clip(np.floor(x), 0, max(w - 2, 0)).astype(int)
+    y0 = np.clip(np.floor(y), 0, max(h - 2, 0)).astype(int)
+    x1, y1 = np.minimum(x0 + 1, w - 1), np.minimum(y0 + 1, h - 1)
+    fx, fy = x - x0, y - y0
+    top = (1 - fx) * dist[y0, x0] + fx * dist[y0, x1]
+    bottom = (1 - fx) * dist[y1, x0] + fx * dist[y1, x1]
+    d = (1 - fy) * top + fy * bottom - 0.5
+    edge = np.minimum(np.minimum(px + 0.5, w - 0.5 - px), np.minimum(py + 0.5, h - 0.5 - py))
+    return result.map.resolution_m * np.minimum(d, edge) - float(result.robot.footprint_radius_m)
+
+
+def _first_collision(result):
+    """(x px, y px, time s) of the first pose whose footprint overlaps an obstacle, or None."""
+    if not result.metrics.get("collided"):
+        return None
+    clear = pose_clearance_m(result)
+    hit = np.nonzero(clear < 0)[0]
+    i = int(hit[0]) if len(hit) else int(np.argmin(clear))  # f32 rollout vs f64 here: take the worst
+    if i == 0:
+        return float(result.start_pose_px[0]), float(result.start_pose_px[1]), 0.0
+    return float(result.poses_px[i - 1, 0]), float(result.poses_px[i - 1, 1]), float(result.times_s[i - 1])
+
+
+def _draw_follow_map(ax, result, trajectory: bool = True):
+    """Map, planned path, start and goal, the trajectory (unless ``trajectory`` is False)."""
     occ = result.map.occupied
     img = np.ones(occ.shape + (3,))
     img[occ] = 0.0
@@ -135,19 +205,31 @@ def _draw_follow_map(ax, result):
     w = result.waypoints_px
     ax.plot(w[:, 0], w[:, 1], "--o", color="tab:green", lw=1.5, ms=4, label="planned path")
     p = result.poses_px
-    ax.plot(p[:, 0], p[:, 1], "-", color="tab:blue", lw=1.5, label="trajectory")
+    if trajectory:
+        ax.plot(p[:, 0], p[:, 1], "-", color="tab:blue", lw=1.5, label="trajectory")
+    sx, sy = result.start_pose_px[0], result.start_pose_px[1]
+    ax.plot(sx, sy, "o", color="tab:blue", mec="k", ms=9, zorder=4, label="start")
+    ax.plot(w[-1, 0], w[-1, 1], "*", color="tab:orange", mec="k", ms=14, zorder=4, label="goal")
     ax.set_xlim(-0.5, result.map.width - 0.5)
     ax.set_ylim(result.map.height - 0.5, -0.5)
     ax.set_xlabel("x (px)")
     ax.set_ylabel("y (px)")
 
 
+def _mark_collision(ax, result):
+    hit = _first_collision(result)
+    if hit is not None:
+        x, y, t = hit
+        ax.plot(x, y, "X", color="red", mec="k", ms=13, zorder=5, label=f"first collision, t = {t:.1f} s")
+
+
 def plot_follow(result, path: str | None = None, *, dpi: int = 120, footprints: int = 12):
-    """Map, path, trajectory with the robot's footprint at intervals; v and omega over time."""
+    """Map, path, start, goal, trajectory with the robot's footprint at intervals, the first
+    collision (if any); v and omega over time."""
     plt = _plt()
     from matplotlib.patches import Circle
 
-    fig = plt.figure(figsize=(13, 5.2))
+    fig = plt.figure(figsize=(13, 6.0))
     gs = fig.add_gridspec(2, 2, width_ratios=[1.45, 1])
     ax = fig.add_subplot(gs[:, 0])
     _draw_follow_map(ax, result)
@@ -157,10 +239,12 @@ def plot_follow(result, path: str | None = None, *, dpi: int = 120, footprints: 
         ax.add_patch(Circle((p[i, 0], p[i, 1]), r_px, fill=False, color="tab:blue", alpha=0.6, lw=1))
         ax.plot([p[i, 0], p[i, 0] + r_px * np.cos(p[i, 2])], [p[i, 1], p[i, 1] + r_px * np.sin(p[i, 2])],
                 color="tab:blue", lw=1)
+    ax.plot([], [], "o", mfc="none", color="tab:blue", ms=9, label="footprint")
+    _mark_collision(ax, result)
     m = result.metrics
     ax.set_title(f"pure pursuit: {'reached' if m['reached'] else 'not reached'}"
                  f"{', COLLISION' if m['collided'] else ''}, lookahead {float(result.params.lookahead_m):.2f} m")
-    ax.legend(loc="lower right", fontsize=8)
+    _legend_below(ax, ncol=3)
     av = fig.add_subplot(gs[0, 1])
     aw = fig.add_subplot(gs[1, 1], sharex=av)
     av.plot(result.times_s, result.commands[:, 0], color="tab:blue")
@@ -179,32 +263,58 @@ def plot_follow(result, path: str | None = None, *, dpi: int = 120, footprints: 
 
 
 def animate_follow(result, path: str, *, fps: int = 15, max_frames: int = 120, dpi: int = 80):
-    """A GIF of the robot (footprint and heading) driving the trajectory (Pillow writer)."""
-    plt = _plt()
-    from matplotlib.animation import FuncAnimation, PillowWriter
-    from matplotlib.patches import Circle
+    """A GIF of the robot (footprint and heading) driving, its trajectory drawn as it goes (Pillow).
 
-    fig, ax = plt.subplots(figsize=(7, 5.2))
-    _draw_follow_map(ax, result)
+    The map, path and legend are drawn once; each frame redraws only the moving artists on a
+    copy of that background (blitting; a full redraw per frame was several times slower).
+    """
+    plt = _plt()
+    from matplotlib.patches import Circle
+    from PIL import Image
+
+    fig, ax = plt.subplots(figsize=(7, 6.0), dpi=dpi)
+    _draw_follow_map(ax, result, trajectory=False)
     r_px = float(result.robot.footprint_radius_m) / result.map.resolution_m
     p = result.poses_px
-    frames = np.linspace(0, max(len(p) - 1, 0), min(max_frames, max(len(p), 1))).round().astype(int)
-    body = Circle((p[0, 0], p[0, 1]), r_px, fill=True, color="tab:blue", alpha=0.5)
+    if len(p) == 0:
+        p = np.asarray(result.start_pose_px, np.float64)[None, :]
+    times = result.times_s if len(result.times_s) else np.zeros(1)
+    frames = np.linspace(0, len(p) - 1, min(max_frames, len(p))).round().astype(int)
+    (trail,) = ax.plot([], [], "-", color="tab:blue", lw=1.5, label="trajectory", animated=True)
+    body = Circle((p[0, 0], p[0, 1]), r_px, fill=True, color="tab:blue", alpha=0.5, animated=True)
     ax.add_patch(body)
-    (head,) = ax.plot([], [], color="k", lw=2)
-    title = ax.set_title("")
-
-    def update(k):
-        i = frames[k]
+    (head,) = ax.plot([], [], color="k", lw=2, animated=True)
+    hit = _first_collision(result)
+    (crash,) = ax.plot([], [], "X", color="red", mec="k", ms=13, zorder=5, animated=True,
+                       label="first collision" if hit is not None else None)
+    _legend_below(ax, ncol=4)
+    title = ax.set_title(" ")
+    title.set_animated(True)
+    fig.tight_layout()
+    canvas = fig.canvas
+    canvas.draw()
+    background = canvas.copy_from_bbox(fig.bbox)
+    images = []
+    for i in frames:
+        trail.set_data(p[: i + 1, 0], p[: i + 1, 1])
         body.center = (p[i, 0], p[i, 1])
         head.set_data([p[i, 0], p[i, 0] + r_px * np.cos(p[i, 2])], [p[i, 1], p[i, 1] + r_px * np.sin(p[i, 2])])
-        title.set_text(f"t = {result.times_s[i]:.1f} s")
-        return body, head, title
-
-    anim = FuncAnimation(fig, update, frames=len(frames), blit=False)
+        t = float(times[min(i, len(times) - 1)])
+        if hit is not None and t >= hit[2]:
+            crash.set_data([hit[0]], [hit[1]])
+        title.set_text(f"t = {t:.1f} s")
+        canvas.restore_region(background)
+        for artist in (trail, body, head, crash, title):
+            fig.draw_artist(artist)
+        buf = canvas.buffer_rgba()
+        images.append(Image.frombuffer("RGBA", canvas.get_width_height(), bytes(buf), "raw", "RGBA", 0, 1))
+    plt.close(fig)
     folder = os.path.dirname(os.path.abspath(path))
     os.makedirs(folder, exist_ok=True)
     tmp = os.path.join(folder, f".tmp-{os.getpid()}-{os.path.basename(path)}")
-    anim.save(tmp, writer=PillowWriter(fps=fps), dpi=dpi)
-    os.replace(tmp, path)
-    plt.close(fig)
+    try:
+        images[0].save(tmp, format="GIF", save_all=True, append_images=images[1:], duration=int(1000 / fps), loop=0)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
