@@ -6,27 +6,63 @@
     fuzzy-acs follow --plot follow.png --gif follow.gif --json follow.json
     fuzzy-acs follow --waypoints plan.json --lookahead 0.15
 
-Every value is checked before anything compiles; a bad one exits with status 2 and a message
-naming it. An unreachable goal is a result: status 0, ``success: false`` and the reason.
+Every value (the output file names and formats included) is checked before anything compiles or
+is written; a bad one exits with status 2 and one line on stderr naming it. An unreachable goal
+is a result: status 0, ``success: false`` and the reason.
 """
 from __future__ import annotations
 
 import argparse
+import os
 import sys
+import tempfile
+import threading
+import time
 
-__all__ = ["main", "build_parser"]
+__all__ = ["main", "build_parser", "MAX_STEPS_LIMIT", "PLOT_FORMATS"]
+
+#: The largest ``--max-steps`` the command line accepts. A walk without revisits never needs more
+#: moves than the lattice has nodes (minus one), and the colony's cost and memory grow with the
+#: cap, so a larger value can only waste time (10 000 000 ran for minutes at 3 GB).
+MAX_STEPS_LIMIT = 100_000
+
+#: Figure formats ``--plot`` accepts (matplotlib writers that need no LaTeX and no extra plugin).
+PLOT_FORMATS = ("png", "pdf", "svg", "svgz", "eps", "ps", "jpg", "jpeg", "tif", "tiff", "webp")
+
+_EXIT_CODES = """\
+exit status:
+  0  done; also when the goal cannot be reached: the result then says success: false and why
+     (a JSON file, if asked for, is written with "success": false and the "reason")
+  2  bad input: one line on stderr names the value and the allowed range; nothing is computed
+     and nothing is written
+  1  an unexpected internal error (please report it, with the command line)
+"""
+
+_TOP_HELP = """\
+Fuzzy-Ant Colony System path planning for nonholonomic mobile robots (JAX).
+
+  fuzzy-acs plan      plan a path on a map, report its length (and the gap to the exact optimum)
+  fuzzy-acs follow    plan (or read a plan) and drive a differential-drive robot along it
+
+With no MAP both use the built-in 379 x 275 px map (1 px = 2 cm), start (50, 50), goal (250, 250).
+Run 'fuzzy-acs plan --help' or 'fuzzy-acs follow --help' for the options.
+"""
 
 _PLAN_HELP = """\
 Plan a path with the Fuzzy-Ant Colony System.
 
-Coordinates are pixels: x = column, y = row counted from the first row of the file (MovingAI
-convention). With no MAP the built-in 379 x 275 px map (1 px = 2 cm) is used with the thesis's
-start (50, 50) and goal (250, 250). MAP may be an image (PNG/PGM/BMP, dark = obstacle), a ROS
-map_server YAML, a MovingAI .map or a 0/1 text matrix (1 = obstacle).
+Units: coordinates, spacing and radii are pixels: x = column, y = row counted from the first row
+of the file (MovingAI convention). With no MAP the built-in 379 x 275 px map (1 px = 2 cm) is used
+with the thesis's start (50, 50) and goal (250, 250). MAP may be an image (PNG/PGM/BMP, dark =
+obstacle, see --threshold), a ROS map_server YAML, a MovingAI .map or a 0/1 text matrix
+(1 = obstacle); with a MAP, --start and --goal are required.
 
 Presets: 'thesis' (the thesis's settings: 10 ants, 100 iterations, rho 0.05, alpha 2, cap 10),
 'default' (the best settings found: goal-aware term, local search), 'acs1997', 'mmas'.
 The default waypoint cap is max(10, 2h + 2), h = fewest moves from start to goal.
+
+Prints one line: the length in px, the number of moves, the gap to the optimum (--optimal) and the
+compile and run times. Runs longer than a few seconds report progress on stderr.
 """
 
 
@@ -35,21 +71,41 @@ Plan a path (as 'fuzzy-acs plan' does, same options) or read one (--waypoints PL
 drive the thesis's differential-drive robot (40 cm diameter, 1 px = 2 cm on the built-in map)
 along it with pure pursuit, as a jax.lax.scan rollout. Reports whether the goal was reached, the
 time, the cross-track error and the footprint's minimum clearance (collision when negative).
-Units: the controller in metres and seconds; the trajectory in the JSON in map pixels
-[x, y, theta], one pose per step until the goal.
+
+Units: map coordinates in pixels; the controller in metres and seconds (--lookahead m, --speed
+m/s, --max-omega rad/s, --goal-radius m, --dt s); the trajectory in the JSON in map pixels
+[x, y, theta (rad)], one pose per step until the goal. A plan that finds no path prints
+"nothing to follow" and exits 0; a --waypoints file of a failed plan is an error (status 2).
 """
 
 
-def _positive_int(name):
+class _UsageError(Exception):
+    """A bad argument found by the command's own checks (exit 2, one line on stderr)."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with a one-line error (argparse prints the usage block first by default)."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
+
+
+def _int_in(name, lo, hi=None, why=""):
     def parse(text):
         try:
             v = int(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"{name} must be an integer, got {text!r}") from None
-        if v < 1:
-            raise argparse.ArgumentTypeError(f"{name} must be >= 1, got {v}")
+        if v < lo:
+            raise argparse.ArgumentTypeError(f"{name} must be >= {lo}, got {v}")
+        if hi is not None and v > hi:
+            raise argparse.ArgumentTypeError(f"{name} must be <= {hi}{why}, got {v}")
         return v
     return parse
+
+
+def _positive_int(name):
+    return _int_in(name, 1)
 
 
 def _number(name):
@@ -64,99 +120,260 @@ def _number(name):
     return parse
 
 
+def _fraction(name):
+    def parse(text):
+        v = _number(name)(text)
+        if not 0.0 < v <= 1.0:
+            raise argparse.ArgumentTypeError(f"{name} must be in (0, 1], got {v:g}")
+        return v
+    return parse
+
+
+def _seed(text):
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--seed must be an integer, got {text!r}") from None
+    if not 0 <= v < 2 ** 32:
+        raise argparse.ArgumentTypeError(f"--seed must be an integer in [0, 2**32), got {v}")
+    return v
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    from . import __version__
+
+    try:
+        jax_v = version("jax")
+    except PackageNotFoundError:  # pragma: no cover
+        jax_v = "unknown"
+    return f"fuzzy-acs {__version__} (jax {jax_v}, Python {sys.version.split()[0]})"
+
+
 def _add_planning_args(p):
-    p.add_argument("map", nargs="?", metavar="MAP", help="map file (default: the built-in thesis-like map)")
-    p.add_argument("--start", nargs=2, type=int, metavar=("X", "Y"), help="start pixel (default on the built-in map: 50 50)")
-    p.add_argument("--goal", nargs=2, type=int, metavar=("X", "Y"), help="goal pixel (default on the built-in map: 250 250)")
-    p.add_argument("--spacing", type=_positive_int("--spacing"), default=10, help="lattice spacing in px (default 10)")
-    p.add_argument("--radius", type=_number("--radius"), default=150.0, help="reach radius in px, >= spacing (default 150)")
+    p.add_argument("map", nargs="?", metavar="MAP", help="map file (default: the built-in 379 x 275 px thesis-like map)")
+    p.add_argument("--start", nargs=2, type=int, metavar=("X", "Y"),
+                   help="start pixel, x = column, y = row (default on the built-in map: 50 50)")
+    p.add_argument("--goal", nargs=2, type=int, metavar=("X", "Y"),
+                   help="goal pixel, x = column, y = row (default on the built-in map: 250 250)")
+    p.add_argument("--spacing", type=_positive_int("--spacing"), default=10,
+                   help="lattice spacing in px, >= 1 (default 10)")
+    p.add_argument("--radius", type=_number("--radius"), default=150.0,
+                   help="reach radius of one move in px, >= spacing (default 150)")
     p.add_argument("--robot-radius", type=_number("--robot-radius"), default=None,
                    help="robot radius in px for obstacle inflation (default: 20 cm in the map's resolution, "
                         "i.e. 10 px on the built-in map; 0 for MovingAI and matrix maps)")
-    p.add_argument("--threshold", type=_number("--threshold"), default=0.5,
-                   help="images: grey level (fraction of white) below which a pixel is an obstacle (default 0.5)")
+    p.add_argument("--threshold", type=_fraction("--threshold"), default=0.5,
+                   help="image maps only (PNG/PGM/BMP; ignored for YAML, .map and matrix maps): a pixel darker "
+                        "than this fraction of white is an obstacle, in (0, 1] (default 0.5)")
     p.add_argument("--preset", default="default", choices=("thesis", "default", "acs1997", "mmas"),
                    help="named settings (default: default)")
-    p.add_argument("--ants", type=_positive_int("--ants"), help="ants per iteration (preset: 10)")
-    p.add_argument("--iters", type=_positive_int("--iters"), help="iterations (preset: 100)")
-    p.add_argument("--max-steps", type=_positive_int("--max-steps"), help="waypoint cap per ant (preset rule)")
-    p.add_argument("--seed", type=int, default=0, help="random seed, integer >= 0 (default 0)")
+    p.add_argument("--ants", type=_positive_int("--ants"), help="ants per iteration, >= 1 (preset: 10)")
+    p.add_argument("--iters", type=_positive_int("--iters"), help="iterations, >= 1 (preset: 100)")
+    p.add_argument("--max-steps", type=_int_in("--max-steps", 1, MAX_STEPS_LIMIT,
+                                                " (a path never needs more moves than the lattice has nodes)"),
+                   help=f"waypoint cap: moves per ant, 1 to {MAX_STEPS_LIMIT} (preset rule: max(10, 2h + 2); "
+                        "thesis: 10)")
+    p.add_argument("--seed", type=_seed, default=0, help="random seed, integer in [0, 2**32) (default 0)")
     p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                    help="override a colony parameter, e.g. --param alpha=2 --param q0=0.5 (repeatable)")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="fuzzy-acs",
-        description="Fuzzy-Ant Colony System path planning for nonholonomic mobile robots (JAX). "
-                    "Run 'fuzzy-acs plan --help' for the planner's options.",
-    )
+    raw = argparse.RawDescriptionHelpFormatter
+    parser = _Parser(prog="fuzzy-acs", description=_TOP_HELP, epilog=_EXIT_CODES, formatter_class=raw)
+    parser.add_argument("--version", action="version", version=_version(),
+                        help="print the package and jax versions and exit")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     p = sub.add_parser("plan", help="plan a path on a map and report its length (and the optimum)",
-                       description=_PLAN_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
+                       description=_PLAN_HELP, epilog=_EXIT_CODES, formatter_class=raw)
     _add_planning_args(p)
     p.add_argument("--optimal", action="store_true", help="also compute the exact lattice optimum and the gap to it")
-    p.add_argument("--json", metavar="OUT", help="write the result as JSON (written atomically)")
-    p.add_argument("--plot", metavar="OUT.png", help="write a figure: map, pheromone, best path, optimum, convergence")
+    p.add_argument("--json", metavar="OUT", help="write the result as JSON (written atomically; folders are created)")
+    p.add_argument("--plot", metavar="OUT.png", help="write a figure: map, pheromone, best path, optimum, convergence "
+                   f"(format from the extension: {', '.join('.' + f for f in PLOT_FORMATS[:4])}, ...)")
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
 
     f = sub.add_parser("follow", help="plan (or read a planned path) and follow it with pure pursuit",
-                       description=_FOLLOW_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
+                       description=_FOLLOW_HELP, epilog=_EXIT_CODES, formatter_class=raw)
     _add_planning_args(f)
     f.add_argument("--waypoints", metavar="PLAN.json", help="follow the waypoints of a 'fuzzy-acs plan --json' file "
-                   "instead of planning (its map is used unless MAP is given)")
-    f.add_argument("--lookahead", type=_number("--lookahead"), default=0.2, help="lookahead distance in m (default 0.2)")
-    f.add_argument("--speed", type=_number("--speed"), default=0.3, help="linear speed in m/s (default 0.3)")
-    f.add_argument("--max-omega", type=_number("--max-omega"), default=2.0, help="angular speed limit in rad/s (default 2)")
-    f.add_argument("--goal-radius", type=_number("--goal-radius"), default=0.1, help="stop within this distance of the goal, m (default 0.1)")
-    f.add_argument("--dt", type=_number("--dt"), default=0.1, help="time step in s (default 0.1)")
-    f.add_argument("--horizon", type=_positive_int("--horizon"), help="steps (default: three times the path's driving time)")
+                   "instead of planning (its map is used unless MAP is given; the planning options are then unused)")
+    f.add_argument("--lookahead", type=_number("--lookahead"), default=0.2, help="lookahead distance in m, > 0 (default 0.2)")
+    f.add_argument("--speed", type=_number("--speed"), default=0.3, help="linear speed in m/s, > 0 (default 0.3)")
+    f.add_argument("--max-omega", type=_number("--max-omega"), default=2.0,
+                   help="angular speed limit in rad/s, > 0 (default 2)")
+    f.add_argument("--goal-radius", type=_number("--goal-radius"), default=0.1,
+                   help="stop within this distance of the goal, m, > 0 (default 0.1)")
+    f.add_argument("--dt", type=_number("--dt"), default=0.1, help="time step in s, > 0 (default 0.1, MATLAB's)")
+    f.add_argument("--horizon", type=_positive_int("--horizon"),
+                   help="steps, >= 1 (default: three times the path's driving time, at least 1000)")
     f.add_argument("--mode", choices=("matlab", "geometric"), default="matlab",
-                   help="matlab: omega = 2 sin(alpha) / L_d (MATLAB's controllerPurePursuit); geometric: times v")
+                   help="matlab: omega = 2 sin(alpha) / L_d (MATLAB's controllerPurePursuit); geometric: times v "
+                        "(default matlab)")
     f.add_argument("--integrator", choices=("exact", "euler"), default="exact",
-                   help="exact arc about the ICC (thesis) or forward Euler (MATLAB's example robot)")
+                   help="exact arc about the ICC (thesis) or forward Euler (MATLAB's example robot) (default exact)")
     f.add_argument("--json", metavar="OUT", help="write reached, collided, the metrics and the trajectory as JSON")
-    f.add_argument("--plot", metavar="OUT.png", help="write a figure: map, path, trajectory with footprints, v and omega")
-    f.add_argument("--gif", metavar="OUT.gif", help="write an animation of the robot driving (Pillow)")
+    f.add_argument("--plot", metavar="OUT.png", help="write a figure: map, path, trajectory with footprints, start, "
+                   "goal, first collision, v and omega (format from the extension, e.g. .png .pdf .svg)")
+    f.add_argument("--gif", metavar="OUT.gif", help="write an animation of the robot driving (.gif, Pillow)")
     f.add_argument("--quiet", action="store_true", help="print nothing but errors")
     return parser
 
 
-def _parse_overrides(items, parser):
+# ----------------------------------------------------------------------------------------------
+# Checks that run before anything is loaded, compiled or written
+# ----------------------------------------------------------------------------------------------
+def _check_output(flag: str, path: str) -> str:
+    """The absolute target; a _UsageError unless its folder exists or can be created."""
+    if not path:
+        raise _UsageError(f"{flag}: the file name is empty")
+    target = os.path.abspath(path)
+    if os.path.isdir(target):
+        raise _UsageError(f"{flag} {path!r}: is a folder; give a file name")
+    probe = os.path.dirname(target)
+    while not os.path.exists(probe):
+        probe = os.path.dirname(probe)
+    if not os.path.isdir(probe):
+        raise _UsageError(f"{flag} {path!r}: cannot write there: {probe!r} is a file, not a folder")
+    if not os.access(probe, os.W_OK | os.X_OK):
+        raise _UsageError(f"{flag} {path!r}: cannot write there: no permission to write in {probe!r}")
+    try:  # root passes os.access everywhere (e.g. /proc): try an unnamed file, gone when closed
+        tempfile.TemporaryFile(dir=probe).close()
+    except OSError as err:
+        raise _UsageError(f"{flag} {path!r}: cannot write in {probe!r}: {err.strerror}") from None
+    return target
+
+
+def _check_outputs(args) -> None:
+    """Output formats and folders, before any planning (nothing is written when one is bad)."""
+    seen = {}
+    plot, gif = getattr(args, "plot", None), getattr(args, "gif", None)
+    if plot is not None:
+        ext = os.path.splitext(plot)[1].lower().lstrip(".")
+        if ext not in PLOT_FORMATS:
+            got = f"'.{ext}'" if ext else "no extension"
+            raise _UsageError(f"--plot {plot!r}: cannot write a figure as {got}; use one of "
+                              + " ".join("." + f for f in PLOT_FORMATS))
+    if gif is not None and os.path.splitext(gif)[1].lower() != ".gif":
+        raise _UsageError(f"--gif {gif!r}: the animation is written as GIF only; name the file *.gif")
+    for flag in ("--json", "--plot", "--gif"):
+        path = getattr(args, flag.lstrip("-"), None)
+        if path is None:
+            continue
+        target = _check_output(flag, path)
+        if target in seen:
+            raise _UsageError(f"{flag} and {seen[target]} name the same file {path!r}")
+        seen[target] = flag
+
+
+def _check_follow_numbers(args) -> None:
+    for name, v in (("--lookahead", args.lookahead), ("--speed", args.speed), ("--max-omega", args.max_omega),
+                    ("--goal-radius", args.goal_radius), ("--dt", args.dt)):
+        if not (v > 0 and v != float("inf")):
+            raise _UsageError(f"{name} must be a finite number > 0, got {v}")
+
+
+def _check_planning(args) -> None:
+    if args.map is not None and (args.start is None or args.goal is None):
+        raise _UsageError("--start X Y and --goal X Y are required with a MAP")
+
+
+# ----------------------------------------------------------------------------------------------
+# Progress on stderr
+# ----------------------------------------------------------------------------------------------
+class _Progress:
+    """What the command is doing, on stderr, once a run has taken ``after`` s (nothing for quick runs).
+
+    On a terminal one status line is rewritten every second and erased when done; otherwise (a
+    log) a line is printed every ``every`` s.
+
+    ``stage(text)`` names what is being done; ``planner.plan`` calls it when it accepts a
+    ``progress`` callback, otherwise the line says only how long the command has been running.
+    """
+
+    def __init__(self, command: str, enabled: bool, after: float = 3.0, every: float = 10.0):
+        self.command, self.enabled, self.after, self.every = command, enabled, after, every
+        self.text = "working"
+        self._stop = threading.Event()
+        self._t0 = time.perf_counter()
+        self._thread = None
+        self._drawn = False
+
+    def stage(self, text: str) -> None:
+        self.text = str(text)
+
+    def _run(self):
+        wait, tty = self.after, sys.stderr.isatty()
+        while not self._stop.wait(wait):
+            line = f"fuzzy-acs {self.command}: {self.text} ({time.perf_counter() - self._t0:.0f} s)"
+            if tty:  # one status line, rewritten in place and erased at the end
+                sys.stderr.write("\r\033[K" + line)
+                sys.stderr.flush()
+                self._drawn = True
+            else:  # logs: a line every ``every`` s
+                print(line, file=sys.stderr, flush=True)
+            wait = 1.0 if tty else self.every
+
+    def __enter__(self):
+        if self.enabled:
+            self._thread = threading.Thread(target=self._run, name="fuzzy-acs-progress", daemon=True)
+            self._thread.start()
+        return self
+
+    def __exit__(self, *exc):
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join()
+        if self._drawn:
+            sys.stderr.write("\r\033[K")
+            sys.stderr.flush()
+        return False
+
+
+# ----------------------------------------------------------------------------------------------
+# Commands
+# ----------------------------------------------------------------------------------------------
+def _parse_overrides(items):
     out = {}
     for item in items:
         if "=" not in item:
-            parser.error(f"--param expects NAME=VALUE, got {item!r}")
+            raise _UsageError(f"--param expects NAME=VALUE, got {item!r}")
         name, value = item.split("=", 1)
         try:
             out[name.strip()] = float(value)
         except ValueError:
-            parser.error(f"--param {name}: value must be a number, got {value!r}")
+            raise _UsageError(f"--param {name}: value must be a number, got {value!r}") from None
     return out
 
 
-def _plan_from_args(args, parser, m, optimal: bool):
+def _plan_from_args(args, m, optimal: bool, progress: _Progress):
     """``planner.plan`` with the planning options both subcommands share (m: the loaded MAP or None)."""
+    import inspect
+
     from .planner import plan
 
-    if not 0 <= args.seed < 2 ** 32:
-        parser.error(f"--seed must be an integer in [0, 2**32), got {args.seed}")
-    if m is not None and (args.start is None or args.goal is None):
-        parser.error("--start X Y and --goal X Y are required with a MAP")
+    kwargs = _parse_overrides(args.param)
+    if "progress" in inspect.signature(plan).parameters:  # a planner that reports its stages
+        kwargs["progress"] = progress.stage
+    progress.stage("planning (building the lattice, compiling and running the colony)")
     return plan(m, args.start, args.goal, spacing=args.spacing, radius=args.radius,
                 robot_radius=args.robot_radius, preset=args.preset, seed=args.seed, optimal=optimal,
-                n_ants=args.ants, n_iters=args.iters, max_steps=args.max_steps,
-                **_parse_overrides(args.param, parser))
+                n_ants=args.ants, n_iters=args.iters, max_steps=args.max_steps, **kwargs)
 
 
-def _cmd_plan(args, parser) -> int:
+def _cmd_plan(args) -> int:
     from . import maps as maps_lib
     from .problem import ProblemError
 
     try:
-        m = maps_lib.load_map(args.map, threshold=args.threshold) if args.map is not None else None
-        res = _plan_from_args(args, parser, m, optimal=args.optimal)
-    except (maps_lib.MapError, ProblemError, ValueError) as err:
+        _check_planning(args)
+        _check_outputs(args)
+        with _Progress("plan", not args.quiet) as progress:
+            m = maps_lib.load_map(args.map, threshold=args.threshold) if args.map is not None else None
+            res = _plan_from_args(args, m, args.optimal, progress)
+    except (_UsageError, maps_lib.MapError, ProblemError, ValueError) as err:
         print(f"fuzzy-acs plan: error: {err}", file=sys.stderr)
         return 2
     return _emit(res, args, "plan")
@@ -165,12 +382,16 @@ def _cmd_plan(args, parser) -> int:
 def _emit(res, args, command) -> int:
     """Writes what was asked for (JSON, figure, animation) and prints the one human line."""
     try:
-        if args.json:
-            res.save_json(args.json)
-        if args.plot:
-            res.plot(args.plot)
-        if getattr(args, "gif", None):
-            res.gif(args.gif)
+        with _Progress(command, not args.quiet) as progress:
+            if args.json:
+                progress.stage(f"writing {args.json}")
+                res.save_json(args.json)
+            if args.plot:
+                progress.stage(f"drawing {args.plot}")
+                res.plot(args.plot)
+            if getattr(args, "gif", None):
+                progress.stage(f"rendering {args.gif}")
+                res.gif(args.gif)
     except OSError as err:
         print(f"fuzzy-acs {command}: error: cannot write {err.filename!r}: {err.strerror}", file=sys.stderr)
         return 2
@@ -179,68 +400,79 @@ def _emit(res, args, command) -> int:
     return 0
 
 
-def _load_waypoints(path, parser):
+def _load_waypoints(path):
     import json
 
     try:
         with open(path) as fh:
             data = json.load(fh)
     except (OSError, ValueError) as err:
-        parser.error(f"--waypoints {path!r}: not a readable JSON file ({err})")
-    wp = data.get("waypoints") if isinstance(data, dict) else None
+        raise _UsageError(f"--waypoints {path!r}: not a readable JSON file ({err})") from None
+    if not isinstance(data, dict):
+        raise _UsageError(f"--waypoints {path!r}: expected the JSON object of 'fuzzy-acs plan --json'")
+    wp = data.get("waypoints")
+    if data.get("success") is False or wp == []:
+        reason = data.get("reason") or "none given"
+        raise _UsageError(f"the plan in {path} has no path (reason: {reason})")
     if not isinstance(wp, list) or not all(isinstance(r, list) and len(r) == 2 for r in wp):
-        parser.error(f"--waypoints {path!r}: expected a 'waypoints' list of [x, y] pairs")
+        raise _UsageError(f"--waypoints {path!r}: expected a 'waypoints' list of [x, y] pairs")
     map_path = (data.get("problem") or {}).get("map")
     return wp, map_path
 
 
-def _cmd_follow(args, parser) -> int:
-    import os
-
+def _cmd_follow(args) -> int:
+    from . import PursuitParams
     from . import maps as maps_lib
     from .following import follow
     from .problem import ProblemError
-    from .pursuit import PursuitParams
 
     try:
+        _check_follow_numbers(args)
+        if not args.waypoints:
+            _check_planning(args)
+        _check_outputs(args)
+        wp = map_path = None
+        if args.waypoints:
+            wp, map_path = _load_waypoints(args.waypoints)
         params = PursuitParams(lookahead_m=args.lookahead, v_m_s=args.speed, max_omega=args.max_omega,
                                goal_radius_m=args.goal_radius)
-        for name, v in (("--lookahead", args.lookahead), ("--speed", args.speed), ("--max-omega", args.max_omega),
-                        ("--goal-radius", args.goal_radius), ("--dt", args.dt)):
-            if not v > 0:
-                raise ValueError(f"{name} must be > 0, got {v}")
-        m = maps_lib.load_map(args.map, threshold=args.threshold) if args.map else None
-        if args.waypoints:
-            wp, map_path = _load_waypoints(args.waypoints, parser)
-            if m is None:
-                m = maps_lib.load_map(map_path) if map_path and os.path.exists(map_path) else maps_lib.builtin_map()
-            path = wp
-        else:
-            path = _plan_from_args(args, parser, m, optimal=False)
-            if not path.success:
-                if not args.quiet:
-                    print(f"nothing to follow: {path.reason}")
-                return 0
-        res = follow(path, m, params=params, dt=args.dt, horizon=args.horizon, mode=args.mode,
-                     integrator=args.integrator)
-    except (maps_lib.MapError, ProblemError, ValueError) as err:
+        with _Progress("follow", not args.quiet) as progress:
+            m = maps_lib.load_map(args.map, threshold=args.threshold) if args.map else None
+            if wp is not None:
+                if m is None:
+                    if map_path and os.path.exists(map_path):
+                        m = maps_lib.load_map(map_path, threshold=args.threshold)
+                    else:
+                        m = maps_lib.builtin_map()
+                path = wp
+            else:
+                path = _plan_from_args(args, m, False, progress)
+                if not path.success:
+                    if not args.quiet:
+                        print(f"nothing to follow: {path.reason}")
+                    return 0
+            progress.stage("following the path (compiling and running the rollout)")
+            res = follow(path, m, params=params, dt=args.dt, horizon=args.horizon, mode=args.mode,
+                         integrator=args.integrator)
+    except (_UsageError, maps_lib.MapError, ProblemError, ValueError) as err:
         print(f"fuzzy-acs follow: error: {err}", file=sys.stderr)
         return 2
     return _emit(res, args, "follow")
 
 
 def main(argv=None) -> int:
+    """Runs the command line; returns the exit status (argparse's own exits included)."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as stop:  # --help, --version, a value argparse rejected
+        return stop.code if isinstance(stop.code, int) else (0 if stop.code is None else 2)
     if args.command is None:
         parser.print_help()
         return 0
     if args.command == "plan":
-        return _cmd_plan(args, parser)
-    if args.command == "follow":
-        return _cmd_follow(args, parser)
-    parser.error(f"unknown command {args.command!r}")
-    return 2
+        return _cmd_plan(args)
+    return _cmd_follow(args)
 
 
 if __name__ == "__main__":
