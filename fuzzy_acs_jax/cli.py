@@ -33,8 +33,8 @@ _EXIT_CODES = """\
 exit status:
   0  done; also when the goal cannot be reached: the result then says success: false and why
      (a JSON file, if asked for, is written with "success": false and the "reason")
-  2  bad input: one line on stderr names the value and the allowed range; nothing is computed
-     and nothing is written
+  2  bad input: one line on stderr names the value and the allowed range (the arguments, output
+     names and formats included, are checked before anything is computed or written)
   1  an unexpected internal error (please report it, with the command line)
 """
 
