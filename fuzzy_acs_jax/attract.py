@@ -1,8 +1,8 @@
 """Attractiveness of every move: fuzzy obstacle model, polar histogram, goal-directed term.
 
 All terms live on the compact move layout ``[n_nodes, K]`` of :class:`problem.MoveGraph` and are
-kept apart, so their exponents beta1, beta2, beta3 stay swept parameters. The colony multiplies
-``eta = eta_fuzzy^beta1 * eta_polar^beta2 * eta_goal^beta3`` once per colony (precomputed powers).
+kept apart, so their exponents beta1, beta2, beta3 stay swept parameters. The colony takes
+``log eta = beta1 log eta_fuzzy + beta2 log eta_polar + beta3 log eta_goal`` once per colony.
 
 * Fuzzy environment model (thesis section 2.x after Zeng, Yang & Xu 2009; NOTES.md sections 1.4
   and 3). ``d`` is the target node's robot clearance (distance to the nearest obstacle pixel
@@ -37,7 +37,7 @@ import jax.numpy as jnp
 from .params import ColonyConfig, Params
 from .problem import MoveGraph
 
-__all__ = ["membership", "eta_fuzzy", "polar_density", "eta_polar", "eta_goal", "eta_power"]
+__all__ = ["membership", "eta_fuzzy", "polar_density", "eta_polar", "eta_goal", "log_eta", "eta_power"]
 
 POD_KERNEL = (0.1667, 0.6667, 0.1667)  # thesis eq. (2.20)
 
@@ -99,22 +99,26 @@ def eta_goal(graph: MoveGraph, metric: str = "euclidean"):
     return scale / jnp.maximum(through, 1e-6)
 
 
-def eta_power(graph: MoveGraph, params: Params, config: ColonyConfig):
-    """f32[n, K]: ``eta_fuzzy^beta1 eta_polar^beta2 eta_goal^beta3``, divided by its row maximum.
+def log_eta(graph: MoveGraph, params: Params, config: ColonyConfig):
+    """f32[n, K]: ``log(eta_fuzzy^beta1 eta_polar^beta2 eta_goal^beta3)`` minus its row maximum.
 
-    Computed in the log domain and scaled so each node's largest value is 1: the choice at a node
-    only depends on the ratios within its row, so this changes no probability, and no exponent
-    (beta up to any size) can overflow. ``x^0`` is 1 even for x = 0 (a zero exponent switches a
-    term off); a zero term gives 0. Padding slots are 0.
+    The choice at a node only depends on the ratios within its row, so subtracting the row
+    maximum changes no probability, and no exponent (beta up to any size) can overflow. ``x^0``
+    is 1 even for x = 0 (a zero exponent switches a term off); a zero term gives -inf (the move
+    is never chosen). Padding slots are -inf.
     """
     def log_pw(x, b):
         return jnp.where(b == 0, 0.0, b * jnp.log(jnp.maximum(x, 0.0)))
 
-    log_eta = (log_pw(eta_fuzzy(graph, params, config.membership), params.beta1)
-               + log_pw(eta_polar(graph, params, config.polar), params.beta2)
-               + log_pw(eta_goal(graph, config.goal_metric), params.beta3))
+    out = (log_pw(eta_fuzzy(graph, params, config.membership), params.beta1)
+           + log_pw(eta_polar(graph, params, config.polar), params.beta2)
+           + log_pw(eta_goal(graph, config.goal_metric), params.beta3))
     valid = graph.nbr >= 0
-    log_eta = jnp.where(valid, log_eta, -jnp.inf)
-    row_max = jnp.max(log_eta, axis=1, keepdims=True)
-    row_max = jnp.where(jnp.isfinite(row_max), row_max, 0.0)
-    return jnp.where(valid, jnp.exp(log_eta - row_max), 0.0)
+    out = jnp.where(valid, out, -jnp.inf)
+    row_max = jnp.max(out, axis=1, keepdims=True)
+    return out - jnp.where(jnp.isfinite(row_max), row_max, 0.0)
+
+
+def eta_power(graph: MoveGraph, params: Params, config: ColonyConfig):
+    """f32[n, K]: ``exp(log_eta)``, the attractiveness scaled so each row's largest value is 1."""
+    return jnp.exp(log_eta(graph, params, config))

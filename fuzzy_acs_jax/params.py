@@ -2,18 +2,20 @@
 
 What sets a shape or a branch is :class:`ColonyConfig`: frozen, hashable, closed over by ``jit``.
 Every number a study sweeps is a leaf of :class:`Params`, so ``jax.vmap`` over a batch of Params
-is a parameter sweep and changing a value never recompiles (STYLE.md "static vs swept").
+is a parameter sweep and changing a value never recompiles (STYLE.md "static vs swept"). Both
+check themselves when constructed or ``replace``d (:mod:`fuzzy_acs_jax.validation`), so a bad
+value fails where it is written, before anything compiles.
 """
 from __future__ import annotations
 
 import dataclasses
-import functools
 
-import jax
 import numpy as np
 
-__all__ = ["Params", "ColonyConfig", "VARIANTS", "MEMBERSHIPS", "POLAR_MODES", "LOCAL_SEARCH",
-           "validate_params", "validate_config"]
+from .validation import check_bool, check_choice, check_int, check_range, pytree_dataclass
+
+__all__ = ["Params", "ColonyConfig", "VARIANTS", "MEMBERSHIPS", "POLAR_MODES", "LOCAL_SEARCH", "GOAL_METRICS",
+           "EVAPORATION", "PARAM_RANGES"]
 
 VARIANTS = ("thesis", "acs1997", "mmas")
 MEMBERSHIPS = ("linear", "sigmoid", "polar_mean")
@@ -22,11 +24,19 @@ LOCAL_SEARCH = ("none", "drop_move")
 GOAL_METRICS = ("euclidean", "wavefront")
 EVAPORATION = ("lazy", "eager")
 
+#: name: (lo, hi, lo_open) of every Params field; hi None = unbounded.
+PARAM_RANGES = {
+    "alpha": (0.0, None, False), "beta1": (0.0, None, False), "beta2": (0.0, None, False),
+    "beta3": (0.0, None, False), "rho": (0.0, 1.0, False), "xi": (0.0, 1.0, False),
+    "q0": (0.0, 1.0, False), "tau0": (0.0, None, True), "c1": (0.0, None, False),
+    "c2": (0.0, None, False), "deposit_q": (0.0, None, True), "d_sc": (0.0, None, False),
+    "d_sa": (0.0, None, True), "eta_floor": (0.0, 1.0, False), "d_th": (0.0, None, True),
+    "band_frac1": (0.0, 1.0, False), "band_frac2": (0.0, 1.0, False), "w1": (0.0, None, False),
+    "w2": (0.0, None, False), "w3": (0.0, None, False), "mmas_p_best": (0.0, 1.0, True),
+}
 
-@functools.partial(jax.tree_util.register_dataclass, data_fields=[
-    "alpha", "beta1", "beta2", "beta3", "rho", "xi", "q0", "tau0", "c1", "c2", "deposit_q",
-    "d_sc", "d_sa", "eta_floor", "d_th", "band_frac1", "band_frac2", "w1", "w2", "w3",
-    "mmas_p_best"], meta_fields=[])
+
+@pytree_dataclass
 @dataclasses.dataclass(frozen=True)
 class Params:
     """Colony hyper-parameters; each field a float (or an array of them in a sweep).
@@ -76,7 +86,18 @@ class Params:
     w3: float = 3.0
     mmas_p_best: float = 0.05
 
+    def __post_init__(self):
+        for name, (lo, hi, lo_open) in PARAM_RANGES.items():
+            check_range("parameter", name, getattr(self, name), lo, hi, lo_open=lo_open)
+        f1, f2 = self.band_frac1, self.band_frac2
+        if all(isinstance(v, (int, float, np.ndarray, np.generic)) for v in (f1, f2)) and np.any(np.asarray(f1) > np.asarray(f2)):
+            raise ValueError(f"parameter band_frac1 ({f1}) must be <= band_frac2 ({f2})")
+
     def replace(self, **changes) -> "Params":
+        """A copy with some fields changed (scalars, or arrays for a sweep); validated."""
+        unknown = set(changes) - set(PARAM_RANGES)
+        if unknown:
+            raise ValueError(f"unknown parameter(s) {sorted(unknown)}; choose from {sorted(PARAM_RANGES)}")
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict:
@@ -107,9 +128,17 @@ class ColonyConfig:
         ant's path before the global update, as ACS pairs with 2-opt / 3-opt.
       ls_passes: local search sweeps over the path (>= 1).
       roulette_block: block size of the two-level roulette wheel (>= 1).
-      evaporation: ``"lazy"`` (a scalar scale, the fast path) or ``"eager"`` (every edge each
-        iteration); the same results. ``run_colony``, ``sweep`` and ``plan`` switch to eager by
-        themselves where lazy would leave the f32 range (colony.resolve_evaporation).
+      evaporation: ``"lazy"`` (one scalar per colony, the fast path) or ``"eager"`` (every edge
+        each iteration, as the MATLAB code does); the same results up to rounding. The pheromone
+        is kept in the log domain (see :mod:`fuzzy_acs_jax.updates`), so neither can overflow or
+        underflow at any rho and alpha.
+      early_exit: end an iteration's walk as soon as every ant is done (a ``while_loop``) instead
+        of always running ``max_steps`` steps (a ``scan``); the same results. Batched solvers
+        (``make_solver(..., batched=True)``, ``sweep``) always scan: under ``vmap`` a while loop
+        with a batched predicate copies the pheromone tables every step.
+
+    Limits: n_ants <= 100000, n_iters <= 10**7, max_steps <= 10**6 (a walk never revisits a node,
+    so it needs at most n_nodes - 1 moves; ``solve`` checks that bound against the problem).
     """
 
     n_ants: int = 10
@@ -124,71 +153,28 @@ class ColonyConfig:
     ls_passes: int = 2
     roulette_block: int = 16
     evaporation: str = "lazy"
+    early_exit: bool = True
+
+    def __post_init__(self):
+        own = "ColonyConfig"
+        check_int(own, "n_ants", self.n_ants, 1, 100_000)
+        check_int(own, "n_iters", self.n_iters, 1, 10 ** 7)
+        check_int(own, "max_steps", self.max_steps, 1, 10 ** 6)
+        check_int(own, "ls_passes", self.ls_passes, 1, 16)  # each pass is unrolled into the program
+        check_int(own, "roulette_block", self.roulette_block, 1, 4096)
+        for name, allowed in (("variant", VARIANTS), ("membership", MEMBERSHIPS), ("polar", POLAR_MODES),
+                              ("local_search", LOCAL_SEARCH), ("goal_metric", GOAL_METRICS),
+                              ("evaporation", EVAPORATION)):
+            check_choice(own, name, getattr(self, name), allowed)
+        check_bool(own, "goal_when_visible", self.goal_when_visible)
+        check_bool(own, "early_exit", self.early_exit)
 
     def replace(self, **changes) -> "ColonyConfig":
+        """A copy with some fields changed; validated."""
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
 
 
-_RANGES = {
-    # name: (lo, hi, lo_open)
-    "alpha": (0.0, None, False), "beta1": (0.0, None, False), "beta2": (0.0, None, False),
-    "beta3": (0.0, None, False), "rho": (0.0, 1.0, False), "xi": (0.0, 1.0, False),
-    "q0": (0.0, 1.0, False), "tau0": (0.0, None, True), "c1": (0.0, None, False),
-    "c2": (0.0, None, False), "deposit_q": (0.0, None, True), "d_sc": (0.0, None, False),
-    "d_sa": (0.0, None, True), "eta_floor": (0.0, 1.0, False), "d_th": (0.0, None, True),
-    "band_frac1": (0.0, 1.0, False), "band_frac2": (0.0, 1.0, False), "w1": (0.0, None, False),
-    "w2": (0.0, None, False), "w3": (0.0, None, False), "mmas_p_best": (0.0, 1.0, True),
-}
-
-
-def _range_text(lo, hi, lo_open):
-    left = "(" if lo_open else "["
-    return f"{left}{lo:g}, {'inf)' if hi is None else f'{hi:g}]'}"
-
-
-def validate_params(params: Params) -> Params:
-    """Checks every leaf (scalars or sweep arrays) on the host, before anything compiles.
-
-    Raises:
-      ValueError naming the parameter, the offending value and the allowed range.
-    """
-    if not isinstance(params, Params):
-        raise ValueError(f"params must be a fuzzy_acs_jax.Params, got {type(params).__name__}")
-    for name, (lo, hi, lo_open) in _RANGES.items():
-        v = np.asarray(getattr(params, name), dtype=np.float64)
-        bad = np.isnan(v) | np.isinf(v) | (v < lo) | ((v <= lo) if lo_open else False)
-        if hi is not None:
-            bad |= v > hi
-        if np.any(bad):
-            first = v[bad].ravel()[0] if v.ndim else float(v)
-            raise ValueError(f"parameter {name} = {first!r} is outside the allowed range "
-                             f"{_range_text(lo, hi, lo_open)}")
-    f1 = np.asarray(params.band_frac1)
-    f2 = np.asarray(params.band_frac2)
-    if np.any(f1 > f2):
-        raise ValueError(f"band_frac1 ({f1}) must be <= band_frac2 ({f2})")
-    return params
-
-
-def validate_config(config: ColonyConfig) -> ColonyConfig:
-    """Checks the static settings; raises ValueError naming the field and its allowed values."""
-    if not isinstance(config, ColonyConfig):
-        raise ValueError(f"config must be a fuzzy_acs_jax.ColonyConfig, got {type(config).__name__}")
-    for name in ("n_ants", "n_iters", "max_steps", "ls_passes", "roulette_block"):
-        v = getattr(config, name)
-        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
-            raise ValueError(f"{name} must be an integer >= 1, got {v!r}")
-    for name, allowed in (("variant", VARIANTS), ("membership", MEMBERSHIPS), ("polar", POLAR_MODES),
-                          ("local_search", LOCAL_SEARCH), ("goal_metric", GOAL_METRICS),
-                          ("evaporation", EVAPORATION)):
-        if getattr(config, name) not in allowed:
-            raise ValueError(f"{name} must be one of {allowed}, got {getattr(config, name)!r}")
-    if config.ls_passes > 16:
-        raise ValueError(f"ls_passes must be <= 16 (each pass is unrolled into the program), got {config.ls_passes}")
-    if not isinstance(config.goal_when_visible, bool):
-        raise ValueError(f"goal_when_visible must be a bool, got {config.goal_when_visible!r}")
-    return config
 

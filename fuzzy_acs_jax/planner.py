@@ -19,9 +19,9 @@ import numpy as np
 
 from . import maps as maps_lib
 from .io import finite_or_none, versions, write_json_atomic
-from .colony import ColonyResult, check_seed, resolve_evaporation, solve
+from .colony import ColonyResult, check_problem_fits, check_seed, make_solver
 from .optimum import OptimumResult, fewest_moves, optimal_path
-from .params import ColonyConfig, Params, validate_config, validate_params
+from .params import ColonyConfig, Params
 from .presets import get_preset
 from .problem import Problem, build_problem
 
@@ -116,10 +116,10 @@ class PlanResult:
 def plan_problem(problem: Problem, params: Params, config: ColonyConfig, *, seed: int = 0,
                  optimal: bool = False, preset: str = "custom") -> PlanResult:
     """Runs one colony on a built problem; see :func:`plan`."""
-    validate_params(params)
-    validate_config(config)
+    if not isinstance(params, Params) or not isinstance(config, ColonyConfig):
+        raise ValueError("params and config must be a fuzzy_acs_jax.Params and ColonyConfig")
     seed = check_seed(seed)
-    config = resolve_evaporation(params, config)
+    check_problem_fits(problem.n_nodes, config)
     timing = {}
     opt, h = None, None
     if optimal:
@@ -139,7 +139,7 @@ def plan_problem(problem: Problem, params: Params, config: ColonyConfig, *, seed
                           params, config, int(seed), preset, timing)
     key = jax.random.key(int(seed))
     t = time.perf_counter()
-    compiled = solve.lower(problem.graph, params, key, config=config).compile()
+    compiled = make_solver(config).lower(problem.graph, params, key).compile()
     timing["compile_s"] = time.perf_counter() - t
     t = time.perf_counter()
     out = jax.block_until_ready(compiled(problem.graph, params, key))

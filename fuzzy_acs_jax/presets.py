@@ -6,9 +6,10 @@ deposit Q, textbook tau0) and the default waypoint cap follows the problem. Noth
 silently later: :func:`get_preset` returns concrete :class:`Params` and :class:`ColonyConfig`.
 
 Default waypoint cap (``max_steps``): ``max(10, 2 h + 2)`` where h is the fewest moves from start
-to goal on the move graph (:func:`optimum.fewest_moves`; 10 when unreachable). Long paths on large
-maps stay possible, and the walk loop stops early when every ant is done, so a generous cap costs
-little. The ``thesis`` preset keeps the thesis's cap of 10.
+to goal on the move graph (:func:`optimum.fewest_moves`; 10 when unreachable), and never more than
+the n_nodes - 1 moves a walk without revisits can make. Long paths on large maps stay possible,
+and the walk loop stops early when every ant is done, so a generous cap costs little. The
+``thesis`` preset keeps the thesis's cap of 10 (or n_nodes - 1 on a map with fewer nodes).
 """
 from __future__ import annotations
 
@@ -34,7 +35,12 @@ def default_max_steps(problem: Problem, h: int | None = None) -> int:
     """The waypoint cap rule: ``max(10, 2 h + 2)``, h = fewest moves start -> goal (computed
     when not given; None = unreachable)."""
     h = fewest_moves(problem) if h is None else h
-    return 10 if h is None else max(10, 2 * h + 2)
+    return _fit(10 if h is None else max(10, 2 * h + 2), problem)
+
+
+def _fit(cap: int, problem: Problem | None) -> int:
+    """The cap, at most the n_nodes - 1 moves of a walk without revisits."""
+    return cap if problem is None else max(1, min(cap, problem.n_nodes - 1))
 
 
 def get_preset(name: str, problem: Problem | None = None) -> Preset:
@@ -64,7 +70,7 @@ def get_preset(name: str, problem: Problem | None = None) -> Preset:
     if name == "thesis":
         params = Params(alpha=2.0, beta1=1.0, beta2=1.0, beta3=0.0, rho=0.05, xi=0.05, q0=0.9, tau0=1.0,
                         c1=0.5, c2=0.5, deposit_q=1.0, eta_floor=0.0)
-        config = ColonyConfig(n_ants=10, n_iters=100, max_steps=10, variant="thesis", membership="linear",
+        config = ColonyConfig(n_ants=10, n_iters=100, max_steps=_fit(10, problem), variant="thesis", membership="linear",
                               polar="band_pod", goal_when_visible=True, local_search="none")
         return Preset(name, params, config, "the thesis's settings (NOTES.md 1.7, 3)")
     if problem is None:

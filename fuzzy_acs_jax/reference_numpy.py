@@ -1,14 +1,16 @@
-"""The plain NumPy colony: the benchmark's baseline and a test oracle.
+"""The plain NumPy colony in float64: the benchmark's baseline and an independent test oracle.
 
 Written the way the thesis's MATLAB program is (Appendix A): a loop over iterations, over steps,
-over ants; each ant's choice vectorised over the current node's candidates only. To be a fair
-baseline it uses the same compact move table, precomputed attractiveness powers
-(``attract.eta_power``), a maintained weight table ``w = tau^alpha eta`` (no power per step), and
-ants stop at the goal. Evaporation is done the MATLAB way, on the whole array.
+over ants; each ant's choice vectorised over the current node's candidates only, with
+``tau^alpha * eta`` in float64 (kept as a table ``w`` and updated where tau changes, so the
+baseline pays no power per step). Nothing is shared with the code under test
+but the move table: the attractiveness terms are written again here from their formulas
+(NOTES.md 1.4, 1.5, attract.py's docstring), the local update is applied once per crossing ant
+(not in the colony's closed form), and the MMAS limits are computed from the paper's formula.
 
 Same algorithm as :mod:`fuzzy_acs_jax.colony` (lockstep ants, the same update order), with its
-own random numbers (NumPy's generator), so the two agree exactly where the colony is
-deterministic (q0 = 1) and in distribution otherwise. Local search is not part of the reference.
+own random numbers (NumPy's generator), so the two agree where the colony is deterministic
+(q0 = 1) and in distribution otherwise. Local search is not part of the reference.
 """
 from __future__ import annotations
 
@@ -17,35 +19,69 @@ import math
 import jax
 import numpy as np
 
-from . import attract
-from .params import ColonyConfig, Params, validate_config, validate_params
+from .params import ColonyConfig, Params
 from .problem import Problem
 
-__all__ = ["solve_numpy"]
+__all__ = ["solve_numpy", "eta_numpy"]
+
+
+def _membership(d, p, shape):
+    if shape == "sigmoid":
+        return 1.0 / (1.0 + np.exp(8.0 * (d - p["d_sc"] - 0.5 * p["d_sa"]) / p["d_sa"]))
+    return np.clip((p["d_sc"] + p["d_sa"] - d) / p["d_sa"], 0.0, 1.0)
+
+
+def eta_numpy(g, p: dict, config: ColonyConfig) -> np.ndarray:
+    """float64 [n, K]: eta_fuzzy^beta1 eta_polar^beta2 eta_goal^beta3 (0 on padding)."""
+    nbr = np.asarray(g.nbr)
+    valid = nbr >= 0
+    tgt = np.maximum(nbr, 0)
+    rays = np.asarray(g.rays, np.float64)
+    if config.membership == "polar_mean":
+        mu = _membership(rays - float(g.robot_radius), p, "linear").mean(axis=1)[tgt]
+    else:
+        mu = _membership(np.asarray(g.clearance, np.float64), p, config.membership)
+    fuzzy = np.maximum(1.0 - mu, p["eta_floor"])
+    step = np.asarray(g.step_len, np.float64)
+    r = float(g.radius)
+    band = np.where(step <= p["band_frac1"] * r, p["w1"], np.where(step <= p["band_frac2"] * r, p["w2"], p["w3"]))
+    f = 1.0 - np.minimum(p["d_th"], rays) / p["d_th"]
+    pod = 0.1667 * np.roll(f, 1, axis=1) + 0.6667 * f + 0.1667 * np.roll(f, -1, axis=1)   # eq. (2.20)
+    free = 1.0 - np.take_along_axis(pod, np.asarray(g.sector), axis=1)
+    polar = {"band": band, "pod": free, "band_pod": band * free}[config.polar]
+    h = np.asarray(g.goal_dist if config.goal_metric == "euclidean" else g.goal_geo, np.float64)
+    goal = max(h[int(g.start)], 1.0) / np.maximum(step + h[tgt], 1e-6)
+
+    def pw(x, b):
+        return np.ones_like(x) if b == 0 else x ** b
+
+    eta = pw(fuzzy, p["beta1"]) * pw(polar, p["beta2"]) * pw(goal, p["beta3"])
+    return np.where(valid, eta, 0.0)
 
 
 def solve_numpy(problem: Problem, params: Params, config: ColonyConfig, seed: int = 0) -> dict:
-    """Runs one colony in NumPy.
+    """Runs one colony in NumPy (float64).
 
     Returns:
       dict with ``best_nodes`` (list), ``best_length`` (float, inf when none), ``success``,
-      ``best_history`` and ``iter_best_history`` (float [n_iters]), ``tau`` (f32 [n, K]),
+      ``best_history`` and ``iter_best_history`` (float [n_iters]), ``tau`` (float64 [n, K]),
       ``moves`` (all ants' moves, the useful work).
     """
-    validate_params(params)
-    validate_config(config)
+    if not isinstance(params, Params) or not isinstance(config, ColonyConfig):
+        raise ValueError("params and config must be a fuzzy_acs_jax.Params and ColonyConfig")
     if config.local_search != "none":
         raise ValueError("the NumPy reference has no local search; use local_search='none'")
     g = jax.device_get(problem.graph)
-    nbr, step_len, goal_slot = g.nbr, g.step_len, g.goal_slot
+    nbr, goal_slot = g.nbr, g.goal_slot
+    step_len = np.asarray(g.step_len, np.float64)
     start, goal = int(g.start), int(g.goal)
     n, k = nbr.shape
-    eta = np.asarray(attract.eta_power(problem.graph, params, config), dtype=np.float32)
-    p = {name: np.float32(v) for name, v in params.to_dict().items()}
+    p = {name: float(v) for name, v in params.to_dict().items()}
+    eta = eta_numpy(g, p, config)
     alpha, rho, xi, tau0, q0, qd = p["alpha"], p["rho"], p["xi"], p["tau0"], p["q0"], p["deposit_q"]
     valid = nbr >= 0
-    tau = np.where(valid, tau0, np.float32(0)).astype(np.float32)
-    w = (tau ** alpha * eta).astype(np.float32)
+    tau = np.where(valid, tau0, 0.0)
+    w = tau ** alpha * eta
     moves_per_node = valid.sum(1)
     avg_moves = moves_per_node.sum() / max((moves_per_node > 0).sum(), 1)
     rng = np.random.default_rng(seed)
@@ -63,11 +99,11 @@ def solve_numpy(problem: Problem, params: Params, config: ColonyConfig, seed: in
         visited[:, start] = True
         paths = [[start] for _ in range(a_n)]
         slots = [[] for _ in range(a_n)]
-        length = np.zeros(a_n, np.float32)
+        length = np.zeros(a_n)
         done = [False] * a_n
         ok = [False] * a_n
         for t in range(s_n):
-            moved = {}
+            crossed = []
             for a in range(a_n):
                 if done[a]:
                     continue
@@ -91,7 +127,7 @@ def solve_numpy(problem: Problem, params: Params, config: ColonyConfig, seed: in
                         while wt[s] <= 0:  # rounding at the end of the wheel
                             s -= 1
                 j = int(nbr[i, s])
-                moved[(i, s)] = moved.get((i, s), 0) + 1
+                crossed.append((i, s))
                 n_moves += 1
                 paths[a].append(j)
                 slots[a].append(s)
@@ -102,10 +138,9 @@ def solve_numpy(problem: Problem, params: Params, config: ColonyConfig, seed: in
                     ok[a] = done[a] = True
                 elif t + 1 >= s_n:
                     done[a] = True
-            if config.variant != "mmas":  # local update, lockstep: m crossings in closed form
-                for (i, s), m in moved.items():
-                    decay = np.float32((1 - xi) ** m)
-                    tau[i, s] = decay * tau[i, s] + (1 - decay) * tau0
+            if config.variant != "mmas":  # local update after the step, once per crossing ant
+                for (i, s) in crossed:
+                    tau[i, s] = (1 - xi) * tau[i, s] + xi * tau0
                     w[i, s] = tau[i, s] ** alpha * eta[i, s]
             if all(done):
                 break
@@ -117,28 +152,28 @@ def solve_numpy(problem: Problem, params: Params, config: ColonyConfig, seed: in
         ib_edges = list(zip(paths[ib][:-1], slots[ib])) if math.isfinite(ib_len) else []
         gb_edges = list(zip(best_nodes[:-1], best_slots)) if math.isfinite(best_len) else []
         if config.variant == "thesis":
-            tau *= np.float32(1 - rho)                         # eq. (2.18) on every edge
+            tau *= 1 - rho                         # eq. (2.18) on every edge
             for (i, s) in ib_edges:
-                tau[i, s] += rho * p["c1"] * qd / np.float32(ib_len)
+                tau[i, s] += rho * p["c1"] * qd / ib_len
             for (i, s) in gb_edges:
-                tau[i, s] += rho * p["c2"] * qd / np.float32(best_len)
-            w *= np.float32((1 - rho) ** alpha)
+                tau[i, s] += rho * p["c2"] * qd / best_len
+            w *= (1 - rho) ** alpha
             for (i, s) in ib_edges + gb_edges:
                 w[i, s] = tau[i, s] ** alpha * eta[i, s]
         elif config.variant == "acs1997":
             for (i, s) in gb_edges:
-                tau[i, s] = (1 - rho) * tau[i, s] + rho * qd / np.float32(best_len)
+                tau[i, s] = (1 - rho) * tau[i, s] + rho * qd / best_len
                 w[i, s] = tau[i, s] ** alpha * eta[i, s]
-        else:  # mmas
-            tau *= np.float32(1 - rho)
+        else:  # mmas, Stuetzle & Hoos 2000 eq. (11)
+            tau *= 1 - rho
             for (i, s) in ib_edges:
-                tau[i, s] += qd / np.float32(ib_len)
+                tau[i, s] += qd / ib_len
             if gb_edges:
-                tau_max = qd / np.float32(best_len) / max(rho, 1e-6)
-                p_x = p["mmas_p_best"] ** (1.0 / max(len(gb_edges), 1))
-                tau_min = min(tau_max * (1 - p_x) / (p_x * (avg_moves + 1) / 2), tau_max)
-                np.clip(tau, tau_min, tau_max, out=tau)
-            w = (tau ** alpha * eta).astype(np.float32)
+                tau_max = qd / best_len / max(rho, 1e-6)
+                p_dec = p["mmas_p_best"] ** (1.0 / max(len(gb_edges), 1))
+                tau_min = min(tau_max * (1 - p_dec) / (max(avg_moves - 1, 1.0) * p_dec), tau_max)
+                tau = np.where(valid, np.clip(tau, tau_min, tau_max), tau)
+            w = tau ** alpha * eta
         best_h[it], ib_h[it] = best_len, ib_len
     return {"best_nodes": best_nodes, "best_length": best_len, "success": math.isfinite(best_len),
             "best_history": best_h, "iter_best_history": ib_h, "tau": tau, "moves": n_moves}

@@ -1,9 +1,11 @@
 """Parameter grids x seeds in one call: ``sweep(problem, grid, seeds, config)``.
 
-A sweep is ``jax.vmap`` of the single colony (:func:`colony.solve`) over a flat batch of
+A sweep is the batched colony (``colony.make_solver(config, batched=True)``) over a flat batch of
 (params, key) pairs, run in chunks of ``chunk`` colonies (one compile for all chunks; host syncs
 only between chunks, where progress is reported). Seed k enters as ``jax.random.key(k)``, exactly
-as :func:`colony.run_colony` makes it, so seed k inside a sweep is the single run with seed k.
+as :func:`colony.run_colony` makes it, so seed k inside a sweep is the single run with seed k
+(tested bit for bit on CPU, for several chunk sizes; XLA does not promise equal rounding across
+batch shapes on every backend).
 """
 from __future__ import annotations
 
@@ -18,8 +20,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .colony import ColonyResult, _solve, check_seed, resolve_evaporation
-from .params import ColonyConfig, Params, validate_config, validate_params
+from .colony import ColonyResult, check_seed, make_solver
+from .params import ColonyConfig, Params
 from .problem import MoveGraph, Problem
 
 __all__ = ["SweepResult", "sweep", "batched_solve", "gap_summary"]
@@ -55,15 +57,9 @@ class SweepResult(NamedTuple):
         return jax.tree_util.tree_map(lambda x: x[tuple(sl)], self.result)
 
 
-@functools.partial(jax.jit, static_argnames=("config",))
 def batched_solve(graph: MoveGraph, params: Params, keys, config: ColonyConfig) -> ColonyResult:
-    """``vmap`` of the colony over a batch: params leaves f32[B] (or scalars), keys key[B].
-
-    The walk runs without early exit here (see :func:`colony._solve`); the results are the same.
-    """
-    axes = jax.tree_util.tree_map(lambda x: 0 if jnp.ndim(x) > 0 else None, params)
-    one = functools.partial(_solve, config=config, early_exit=False)
-    return jax.vmap(one, in_axes=(None, axes, 0))(graph, params, keys)
+    """The colony over a batch: params leaves f32[B] (or scalars), keys key[B]; results [B, ...]."""
+    return make_solver(config, batched=True)(graph, params, keys)
 
 
 def _progress_printer(stream=sys.stderr):
@@ -97,7 +93,10 @@ def sweep(
       :class:`SweepResult` with results shaped ``[*grid sizes, n_seeds, ...]``.
     """
     base = Params() if base is None else base
-    validate_config(config)
+    if not isinstance(config, ColonyConfig):
+        raise ValueError(f"config must be a fuzzy_acs_jax.ColonyConfig, got {type(config).__name__}")
+    if not isinstance(base, Params):
+        raise ValueError(f"base must be a fuzzy_acs_jax.Params, got {type(base).__name__}")
     names = tuple(grid)
     fields = {f.name for f in dataclasses.fields(Params)}
     for name in names:
@@ -119,17 +118,17 @@ def sweep(
     combos = np.array(list(itertools.product(*[values[n] for n in names])), dtype=np.float32).reshape(-1, len(names))
     flat = {name: np.repeat(combos[:, i], len(seeds)) for i, name in enumerate(names)}  # [total]
     flat_seeds = np.tile(seeds, len(combos))
-    validate_params(base.replace(**flat))
-    config = resolve_evaporation(base.replace(**flat), config)
+    base.replace(**flat)  # validates every grid value before anything compiles
 
     report = _progress_printer() if progress is True else (progress or None)
     size = min(chunk, total)
+    solver = make_solver(config, batched=True)
     outs = []
     for lo in range(0, total, size):
         idx = np.arange(lo, lo + size) % total  # pad the last chunk by wrapping around
         p = base.replace(**{name: jnp.asarray(flat[name][idx]) for name in names})
         keys = jax.vmap(jax.random.key)(jnp.asarray(flat_seeds[idx]))
-        out = jax.device_get(batched_solve(problem.graph, p, keys, config))
+        out = jax.device_get(solver(problem.graph, p, keys))
         n_real = min(size, total - lo)
         outs.append(jax.tree_util.tree_map(lambda x: x[:n_real], out))
         if report:

@@ -1,0 +1,99 @@
+"""Paths on the move graph: their length in path order, and the drop/move local search.
+
+ACS is paired with a local search in its paper (2-opt / 3-opt for the TSP, Dorigo & Gambardella
+1997); on a waypoint path the analogue is ``drop_move``: drop a waypoint when the kept path can
+jump past it with one feasible move, then move each interior waypoint to the best of its 8
+lattice neighbours when that is shorter. Not in the thesis (its preset has none).
+"""
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+
+from .params import ColonyConfig
+from .problem import MoveGraph
+
+__all__ = ["path_length", "slots_of", "local_search", "drop_pass", "move_pass"]
+
+_NEIGHBOURS = ((1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1))
+
+
+def path_length(step_len, nodes, slots):
+    """Length of a path summed in path order from 0 (bit-for-bit the optimum's accumulation).
+
+    Args:
+      step_len: f32[n, K]; nodes: i32[S + 1]; slots: i32[S] (-1 = no move).
+    Returns:
+      f32[] pixels.
+    """
+    rows = jnp.maximum(nodes[:-1], 0)
+    cols = jnp.maximum(slots, 0)
+    steps = jnp.where(slots >= 0, step_len[rows, cols], 0.0)
+    total, _ = jax.lax.scan(lambda acc, x: (acc + x, None), jnp.float32(0.0), steps)
+    return total
+
+
+def slots_of(graph: MoveGraph, nodes):
+    """i32[S]: compact slot of each consecutive pair of a -1 padded path (-1 past the end)."""
+    a, b = nodes[:-1], nodes[1:]
+    slots = jax.vmap(graph.edge_slot)(jnp.maximum(a, 0), b)
+    return jnp.where((a >= 0) & (b >= 0), slots, -1)
+
+
+def _move_len(graph: MoveGraph, a, b):
+    s = graph.edge_slot(a, b)
+    return jnp.where(s >= 0, graph.step_len[a, jnp.maximum(s, 0)], jnp.inf)
+
+
+def drop_pass(graph: MoveGraph, nodes):
+    """Greedy shortcut: keep a waypoint only when the kept path cannot jump past it. i32[S + 1]."""
+    s1 = nodes.shape[0]
+    m = jnp.sum(nodes >= 0) - 1  # moves
+
+    def body(i, carry):
+        out, k = carry
+        nxt = nodes[jnp.minimum(i + 1, s1 - 1)]
+        can_skip = (i < m) & (graph.edge_slot(out[k], jnp.where(i < m, nxt, -1)) >= 0)
+        keep = (i <= m) & ~can_skip
+        k = k + keep
+        out = jnp.where(keep, out.at[k].set(nodes[i]), out)
+        return out, k
+
+    out0 = jnp.full_like(nodes, -1).at[0].set(nodes[0])
+    out, _ = jax.lax.fori_loop(1, s1, body, (out0, jnp.int32(0)))
+    return out
+
+
+def move_pass(graph: MoveGraph, nodes):
+    """Moves each interior waypoint to the best of its 8 lattice neighbours when that is shorter
+    and the neighbour is not on the path already. i32[S + 1]."""
+    s1 = nodes.shape[0]
+    m = jnp.sum(nodes >= 0) - 1
+    half = (graph.off_index.shape[0] - 1) // 2
+    nb_off = jnp.asarray(_NEIGHBOURS, jnp.int32)
+    stencil = graph.off_index[nb_off[:, 1] + half, nb_off[:, 0] + half]  # [8]
+
+    def body(i, out):
+        a, c, b = out[i - 1], out[i], out[jnp.minimum(i + 1, s1 - 1)]
+        interior = (i < m) & (c >= 0)
+        cur = _move_len(graph, a, c) + _move_len(graph, c, b)
+        slots = jnp.where(stencil >= 0, graph.full_slot[jnp.maximum(c, 0), jnp.maximum(stencil, 0)], -1)
+        q = jnp.where(slots >= 0, graph.nbr[jnp.maximum(c, 0), jnp.maximum(slots, 0)], -1)  # [8]
+        in_path = jnp.any(q[:, None] == out[None, :], axis=1)
+        new = jax.vmap(lambda qq: _move_len(graph, a, qq) + _move_len(graph, qq, b))(jnp.maximum(q, 0))
+        new = jnp.where((q >= 0) & ~in_path & (q != graph.goal), new, jnp.inf)
+        best = jnp.argmin(new)
+        better = interior & (new[best] < cur)
+        return jnp.where(better, out.at[i].set(q[best]), out)
+
+    return jax.lax.fori_loop(1, s1 - 1, body, nodes)
+
+
+def local_search(graph: MoveGraph, nodes, ok, config: ColonyConfig):
+    """Improves one successful ant's path (i32[S + 1]); failed paths are returned unchanged."""
+    if config.local_search == "none":
+        return nodes
+    new = nodes
+    for _ in range(config.ls_passes):
+        new = move_pass(graph, drop_pass(graph, new))
+    return jnp.where(ok, new, nodes)
