@@ -439,11 +439,11 @@ def _cmd_follow(args) -> int:
         with _Progress("follow", not args.quiet) as progress:
             m = maps_lib.load_map(args.map, threshold=args.threshold) if args.map else None
             if wp is not None:
+                if m is None and map_path and not os.path.exists(map_path):
+                    raise _UsageError(f"the map of the plan in {args.waypoints}, {map_path!r}, does not exist; "
+                                      "give it as MAP")
                 if m is None:
-                    if map_path and os.path.exists(map_path):
-                        m = maps_lib.load_map(map_path, threshold=args.threshold)
-                    else:
-                        m = maps_lib.builtin_map()
+                    m = maps_lib.load_map(map_path, threshold=args.threshold) if map_path else maps_lib.builtin_map()
                 path = wp
             else:
                 path = _plan_from_args(args, m, False, progress)

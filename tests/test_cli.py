@@ -134,6 +134,11 @@ def test_follow_a_failed_plan_file_says_so(tmp_path, capsys, no_planning):
     assert rc == 2
     assert one_error_line(err) == (f"fuzzy-acs follow: error: the plan in {failed} has no path "
                                    "(reason: the goal (10, 10) cannot be reached)")
+    moved = tmp_path / "moved.json"
+    moved.write_text(json.dumps({"success": True, "waypoints": [[50, 50], [250, 250]],
+                                 "problem": {"map": str(tmp_path / "gone.png")}}))
+    rc, _, err = run(capsys, "follow", "--waypoints", str(moved))
+    assert rc == 2 and "gone.png', does not exist; give it as MAP" in one_error_line(err)
 
 
 def test_empty_and_blocked_maps(tmp_path, capsys):
