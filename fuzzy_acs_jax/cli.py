@@ -289,8 +289,8 @@ class _Progress:
     On a terminal one status line is rewritten every second and erased when done; otherwise (a
     log) a line is printed every ``every`` s.
 
-    ``stage(text)`` names what is being done; ``planner.plan`` calls it when it accepts a
-    ``progress`` callback, otherwise the line says only how long the command has been running.
+    ``stage(text)`` names what is being done; ``planner.plan`` calls it (its ``progress``
+    callback), and a long colony run reports its iterations through it.
     """
 
     def __init__(self, command: str, enabled: bool, after: float = 3.0, every: float = 10.0):
@@ -350,13 +350,10 @@ def _parse_overrides(items):
 
 def _plan_from_args(args, m, optimal: bool, progress: _Progress):
     """``planner.plan`` with the planning options both subcommands share (m: the loaded MAP or None)."""
-    import inspect
-
     from .planner import plan
 
     kwargs = _parse_overrides(args.param)
-    if "progress" in inspect.signature(plan).parameters:  # a planner that reports its stages
-        kwargs["progress"] = progress.stage
+    kwargs["progress"] = progress.stage
     progress.stage("planning (building the lattice, compiling and running the colony)")
     return plan(m, args.start, args.goal, spacing=args.spacing, radius=args.radius,
                 robot_radius=args.robot_radius, preset=args.preset, seed=args.seed, optimal=optimal,

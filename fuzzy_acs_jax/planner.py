@@ -11,17 +11,21 @@ Everything is validated before anything compiles; an unreachable goal is a resul
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import time
+from typing import Callable
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 
 from . import maps as maps_lib
 from .io import finite_or_none, versions, write_json_atomic
+from . import colony
 from .colony import ColonyResult, check_problem_fits, check_seed, make_solver
 from .optimum import OptimumResult, fewest_moves, optimal_path
-from .params import ColonyConfig, Params
+from .params import PARAM_RANGES, ColonyConfig, Params
 from .presets import get_preset
 from .problem import Problem, build_problem
 
@@ -41,7 +45,8 @@ class PlanResult:
       optimum: the :class:`optimum.OptimumResult` when asked for.
       colony: the raw :class:`colony.ColonyResult` (None when the goal is unreachable).
       problem, params, config, seed: what was run.
-      timing: ``{"build_s", "compile_s", "run_s", "optimum_s"}``.
+      timing: seconds: ``load_s``, ``build_s``, ``preset_s``, ``optimum_s`` (or
+        ``reachability_s``), ``compile_s``, ``run_s``, ``total_s`` (see :func:`plan`).
     """
 
     success: bool
@@ -113,22 +118,65 @@ class PlanResult:
         return plot_plan(self, path, **kwargs)
 
 
+#: Above this many candidate evaluations (iterations x ants x cap x slots) a plan with a progress
+#: callback runs its iterations in chunks and reports after each (about a second of work here).
+CHUNKED_WORK = 5e7
+
+
+def _run_colony(problem: Problem, params: Params, config: ColonyConfig, key, progress, timing: dict):
+    """One colony; in chunks of iterations with a report after each when the run is long."""
+    g = problem.graph
+    work = config.n_iters * config.n_ants * config.max_steps * problem.n_slots
+    if progress is None or work < CHUNKED_WORK or config.n_iters < 10:
+        t = time.perf_counter()
+        compiled = make_solver(config).lower(g, params, key).compile()
+        timing["compile_s"] = time.perf_counter() - t
+        t = time.perf_counter()
+        out = jax.block_until_ready(compiled(g, params, key))
+        timing["run_s"] = time.perf_counter() - t
+        return out
+    # the same iterations, a tenth at a time (chunk | n_iters: one compile); equal bits (tested)
+    n = config.n_iters
+    chunk = max(d for d in range(1, max(n // 10, 1) + 1) if n % d == 0)
+    t = time.perf_counter()
+    init = jax.jit(lambda gg, pp, kk: colony.init(gg, pp, config, kk)).lower(g, params, key).compile()
+    state = init(g, params, key)
+    run = jax.jit(functools.partial(colony.run, config=config, n_iters=chunk)).lower(g, params, state).compile()
+    timing["compile_s"] = time.perf_counter() - t
+    t = time.perf_counter()
+    metrics = []
+    for done in range(chunk, n + 1, chunk):
+        state, m = run(g, params, state)
+        metrics.append(m)
+        best = float(m.best_length[-1])
+        progress(f"colony iteration {done}/{n}, best {best:.2f} px" if math.isfinite(best)
+                 else f"colony iteration {done}/{n}, no path yet")
+    metrics = jax.tree.map(lambda *xs: jnp.concatenate(xs), *metrics)
+    out = jax.block_until_ready(jax.jit(colony.result)(g, state, metrics))
+    timing["run_s"] = time.perf_counter() - t
+    return out
+
+
 def plan_problem(problem: Problem, params: Params, config: ColonyConfig, *, seed: int = 0,
-                 optimal: bool = False, preset: str = "custom") -> PlanResult:
+                 optimal: bool = False, preset: str = "custom",
+                 progress: Callable[[str], None] | None = None) -> PlanResult:
     """Runs one colony on a built problem; see :func:`plan`."""
     if not isinstance(params, Params) or not isinstance(config, ColonyConfig):
         raise ValueError("params and config must be a fuzzy_acs_jax.Params and ColonyConfig")
     seed = check_seed(seed)
     check_problem_fits(problem.n_nodes, config)
+    report = progress or (lambda text: None)
     timing = {}
     opt, h = None, None
+    t = time.perf_counter()
     if optimal:
-        t = time.perf_counter()
+        report("computing the exact optimum")
         opt = optimal_path(problem)
         timing["optimum_s"] = time.perf_counter() - t
         reachable = opt.success
     else:
         h = fewest_moves(problem)
+        timing["reachability_s"] = time.perf_counter() - t
         reachable = h is not None
     empty = np.zeros((0, 2))
     if not reachable:
@@ -137,14 +185,8 @@ def plan_problem(problem: Problem, params: Params, config: ColonyConfig, *, seed
                   f"robot radius {problem.robot_radius:g} px) joins them")
         return PlanResult(False, reason, math.inf, empty, math.inf if optimal else None, opt, None, problem,
                           params, config, int(seed), preset, timing)
-    key = jax.random.key(int(seed))
-    t = time.perf_counter()
-    compiled = make_solver(config).lower(problem.graph, params, key).compile()
-    timing["compile_s"] = time.perf_counter() - t
-    t = time.perf_counter()
-    out = jax.block_until_ready(compiled(problem.graph, params, key))
-    timing["run_s"] = time.perf_counter() - t
-    out = jax.device_get(out)
+    report("compiling and running the colony")
+    out = jax.device_get(_run_colony(problem, params, config, jax.random.key(int(seed)), progress, timing))
     success = bool(out.success)
     if success:
         m = int(out.n_moves)
@@ -174,6 +216,7 @@ def plan(
     n_ants: int | None = None,
     n_iters: int | None = None,
     max_steps: int | None = None,
+    progress: Callable[[str], None] | None = None,
     **param_overrides,
 ) -> PlanResult:
     """Plans a path with a named preset.
@@ -188,10 +231,19 @@ def plan(
       preset: ``thesis``, ``default``, ``acs1997`` or ``mmas``.
       seed: integer >= 0.
       optimal: also compute the exact lattice optimum (and the gap).
-      n_ants, n_iters, max_steps: override the preset's static settings.
+      n_ants, n_iters, max_steps: override the preset's static settings (max_steps at most the
+        n_nodes - 1 moves a walk without revisits can make).
+      progress: ``f(text)`` told what is being done; a long colony run then reports every tenth
+        of its iterations (same results).
       **param_overrides: any :class:`Params` field, e.g. ``alpha=2.0``.
+
+    Returns:
+      :class:`PlanResult`; ``timing`` holds ``load_s``, ``build_s``, ``preset_s``, ``optimum_s``
+      or ``reachability_s``, ``compile_s``, ``run_s`` and ``total_s`` (seconds).
     """
+    report = progress or (lambda text: None)
     t0 = time.perf_counter()
+    report("loading the map")
     m = maps_lib.builtin_map() if map is None else (map if isinstance(map, maps_lib.OccupancyMap)
                                                     else maps_lib.load_map(map))
     if map is None:
@@ -199,26 +251,28 @@ def plan(
         goal = maps_lib.THESIS_GOAL if goal is None else goal
     if start is None or goal is None:
         raise ValueError("start and goal are required for a map other than the built-in one")
-    if robot_radius is None:
-        robot_radius = default_robot_radius(m)
-    prob = build_problem(m, start, goal, spacing=spacing, radius=radius, robot_radius=robot_radius)
-    build_s = time.perf_counter() - t0
-    pre = get_preset(preset, prob)
-    fields = {f.name for f in dataclasses.fields(Params)}
-    unknown = set(param_overrides) - fields
+    unknown = set(param_overrides) - set(PARAM_RANGES)
     if unknown:
-        raise ValueError(f"unknown parameter(s) {sorted(unknown)}; choose from {sorted(fields)}")
+        raise ValueError(f"unknown parameter(s) {sorted(unknown)}; choose from {sorted(PARAM_RANGES)}")
     values = {}
     for k, v in param_overrides.items():
         try:
             values[k] = float(v)
         except (TypeError, ValueError):
             raise ValueError(f"parameter {k} must be a number, got {v!r}") from None
+    if robot_radius is None:
+        robot_radius = default_robot_radius(m)
+    t1 = time.perf_counter()
+    report("building the lattice and the moves")
+    prob = build_problem(m, start, goal, spacing=spacing, radius=radius, robot_radius=robot_radius)
+    t2 = time.perf_counter()
+    pre = get_preset(preset, prob)
     params = pre.params.replace(**values)
     changes = {k: v for k, v in (("n_ants", n_ants), ("n_iters", n_iters), ("max_steps", max_steps)) if v is not None}
     config = pre.config.replace(**changes)
-    res = plan_problem(prob, params, config, seed=seed, optimal=optimal, preset=preset)
-    res.timing["build_s"] = build_s
+    t3 = time.perf_counter()
+    res = plan_problem(prob, params, config, seed=seed, optimal=optimal, preset=preset, progress=progress)
+    res.timing.update(load_s=t1 - t0, build_s=t2 - t1, preset_s=t3 - t2, total_s=time.perf_counter() - t0)
     return res
 
 
