@@ -8,7 +8,7 @@ crosses no obstacle; section 1.5: the polar histogram needs the obstacle distanc
 unit square the segment touches is inside the map and free in the inflated map (touching a
 corner or an edge counts). The rule depends on q - p only, so the touched pixels are computed
 once per offset (:func:`segment_cells`, exact integers) and tested for many sources with one
-gather. Why this rule and what it guarantees: ``docs/DESIGN_problem.md``.
+gather. Why this rule and what it guarantees: ``docs/DESIGN.md ("The planning problem")``.
 """
 from __future__ import annotations
 

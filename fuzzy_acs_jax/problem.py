@@ -8,7 +8,7 @@ Nodes are the free lattice points, then an off-lattice start and goal. Moves use
 stencil of lattice offsets (never an n x n matrix), tested with the collision rule of
 :mod:`geometry` (a move is feasible iff every pixel whose closed square its segment touches is
 inside the map and free in the inflated map), then packed into the compact table
-``[n_nodes, K]`` every colony array uses. Design and history: ``docs/DESIGN_problem.md``.
+``[n_nodes, K]`` every colony array uses. Design and history: ``docs/DESIGN.md ("The planning problem")``.
 """
 from __future__ import annotations
 
