@@ -33,7 +33,6 @@ import numpy as np
 from fuzzy_acs_jax import colony, maps, presets, problem
 from fuzzy_acs_jax.io import versions
 from fuzzy_acs_jax.reference_numpy import solve_numpy
-from fuzzy_acs_jax.sweep import batched_solve
 
 
 def peak_rss_mb() -> float:
@@ -91,6 +90,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--batches", type=int, nargs="+", default=[1, 64, 1024])
     ap.add_argument("--numpy-colonies", type=int, default=10)
+    ap.add_argument("--iters", type=int, default=None, help="iterations per colony (default: the preset's 100)")
     ap.add_argument("--big-case", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--skip-big", action="store_true", help="skip the 512 x 512 memory case")
     args = ap.parse_args()
@@ -102,14 +102,16 @@ def main():
                                  spacing=10, radius=150, robot_radius=10)
     pre = presets.get_preset("thesis")
     params, config = pre.params, pre.config
+    if args.iters:
+        config = config.replace(n_iters=args.iters)
     g = prob.graph
-    kp = -(-prob.n_slots // config.roulette_block) * config.roulette_block
+    kp = -(-prob.n_slots // config.roulette_block) * config.roulette_block  # the roulette pads each row to this
     mean_k = float(np.mean(np.sum(np.asarray(g.nbr) >= 0, axis=1)))
     rows = []
 
     # One colony: compile apart, then warm.
     t = time.perf_counter()
-    compiled = colony.solve.lower(g, params, jax.random.key(0), config=config).compile()
+    compiled = colony.make_solver(config).lower(g, params, jax.random.key(0)).compile()
     compile_one = time.perf_counter() - t
     jax.block_until_ready(compiled(g, params, jax.random.key(0)))
     warm_one, out1 = timed(lambda: compiled(g, params, jax.random.key(1)), repeat=5)
@@ -127,7 +129,7 @@ def main():
     for b in args.batches:
         keys = jax.vmap(jax.random.key)(jnp.arange(b))
         t = time.perf_counter()
-        comp = batched_solve.lower(g, params, keys, config=config).compile()
+        comp = colony.make_solver(config, batched=True).lower(g, params, keys).compile()
         c_time = time.perf_counter() - t
         jax.block_until_ready(comp(g, params, keys))
         dt, out = timed(lambda: comp(g, params, keys), repeat=2 if b <= 64 else 1)

@@ -58,10 +58,11 @@ def anya_lengths(path):
     return out
 
 
-def run_case(prob, preset_name, seeds):
+def run_case(prob, preset_name, seeds, iters=None):
     pre = presets.get_preset(preset_name, prob)
+    config = pre.config.replace(n_iters=iters) if iters else pre.config
     opt = optimum.optimal_path(prob)
-    res = sweep(prob, {"q0": [pre.params.q0]}, seeds, pre.config, pre.params, chunk=max(len(seeds), 1))
+    res = sweep(prob, {"q0": [pre.params.q0]}, seeds, config, pre.params, chunk=max(len(seeds), 1))
     return opt, np.asarray(res.result.best_length[0], dtype=np.float64)
 
 
@@ -75,6 +76,7 @@ def main():
     ap.add_argument("--seeds-builtin", type=int, default=64, help="seeds on the built-in map (default 64)")
     ap.add_argument("--queries", type=int, default=4, help="scenario queries per shared map (default 4)")
     ap.add_argument("--maps", default=SHARED, help="folder of the shared benchmark maps")
+    ap.add_argument("--iters", type=int, default=None, help="iterations per colony (default: the preset's)")
     args = ap.parse_args()
 
     rows = []
@@ -84,7 +86,7 @@ def main():
     builtin = {}
     for name in ("default", "thesis"):
         print(f"  built-in map: {name} preset, {args.seeds_builtin} seeds", file=sys.stderr, flush=True)
-        opt, lengths = run_case(prob, name, list(range(args.seeds_builtin)))
+        opt, lengths = run_case(prob, name, list(range(args.seeds_builtin)), args.iters)
         s = gap_summary(lengths, opt.length)
         builtin[name] = s
         rows.append(f"| built-in (thesis-like) | {name} | 1 | {args.seeds_builtin} | {opt.length:.2f} | {fmt(s)} | - |")
@@ -98,7 +100,7 @@ def main():
             for qi, q in enumerate(queries):
                 print(f"  {label}: query {qi + 1}/{len(queries)} {q.start} -> {q.goal}", file=sys.stderr, flush=True)
                 qp = problem.build_problem(m, q.start, q.goal, spacing=spacing, radius=radius, robot_radius=0)
-                opt, lengths = run_case(qp, "default", list(range(args.seeds)))
+                opt, lengths = run_case(qp, "default", list(range(args.seeds)), args.iters)
                 opts.append(opt.length)
                 all_gaps.append(lengths / opt.length)
                 key = (*q.start, *q.goal)

@@ -1,0 +1,31 @@
+"""The experiments/ scripts run, small, and print their tables (the README's tables come from them)."""
+import os
+import runpy
+import sys
+
+import pytest
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+EXPERIMENTS = os.path.join(os.path.dirname(HERE), "experiments")
+
+
+def run_script(name, args, capsys):
+    argv = sys.argv
+    sys.argv = [name] + list(args)
+    try:
+        runpy.run_path(os.path.join(EXPERIMENTS, name), run_name="__main__")
+    finally:
+        sys.argv = argv
+    return capsys.readouterr().out
+
+
+@pytest.mark.parametrize("name, args, last", [
+    ("bench_planner.py", ["--batches", "2", "--numpy-colonies", "1", "--skip-big", "--iters", "2"],
+     "speedup vs numpy at batch 1024:"),
+    ("quality.py", ["--seeds", "1", "--seeds-builtin", "1", "--iters", "2", "--maps", "/nonexistent"],
+     "median gap, default preset, built-in map:"),
+    ("tune_default.py", ["--seeds", "1", "--small", "--iters", "2"], "| thesis |"),
+])
+def test_planner_scripts_run_small(name, args, last, capsys):
+    out = run_script(name, args, capsys)
+    assert "|---" in out and last in out
