@@ -67,3 +67,23 @@ def test_unreachable_goal_plan_is_a_result():
     d = res.to_json()
     assert d["success"] is False and d["length"] is None and d["optimal_length"] is None
     json.dumps(d, allow_nan=False)
+
+
+def test_plan_with_progress_reports_and_gives_the_same_result(monkeypatch):
+    """A long run reports every tenth of its iterations in chunks; the chunks give the same bits."""
+    from fuzzy_acs_jax import planner
+
+    whole = fa.plan(preset="default", seed=2, n_iters=20)
+    monkeypatch.setattr(planner, "CHUNKED_WORK", 0)
+    said = []
+    chunked = fa.plan(preset="default", seed=2, n_iters=20, progress=said.append)
+    assert [s for s in said if s.startswith("colony iteration")][-1].startswith("colony iteration 20/20")
+    for name in ("best_nodes", "best_history", "tau", "n_paths"):
+        np.testing.assert_array_equal(getattr(chunked.colony, name), getattr(whole.colony, name), err_msg=name)
+    assert set(whole.timing) >= {"load_s", "build_s", "preset_s", "reachability_s", "compile_s", "run_s", "total_s"}
+    assert whole.timing["total_s"] >= whole.timing["build_s"] + whole.timing["run_s"]
+
+
+def test_max_steps_beyond_the_nodes_is_refused():
+    with pytest.raises(ValueError, match="max_steps = 5000 exceeds"):
+        fa.plan(preset="default", max_steps=5000)
