@@ -53,12 +53,16 @@ def test_paths_valid_and_never_below_the_optimum(seed):
     a, b = free[rng.choice(len(free), 2, replace=False)]
     prob = problem.build_problem(maps.from_array(occ), (a[1], a[0]), (b[1], b[0]), spacing=2, radius=6, robot_radius=0)
     opt = optimum.optimal_path(prob)
-    for cfg in (SMALL, SMALL.replace(local_search="none", variant="mmas")):
+    # with the wavefront goal term and the preset cap rule the colony must find a path when one
+    # exists; the second colony (no goal metric help beyond beta3, MMAS) may fail, never lie
+    guided = SMALL.replace(goal_metric="wavefront", max_steps=presets.default_max_steps(prob))
+    for cfg, must in ((guided, True), (SMALL.replace(local_search="none", variant="mmas"), False)):
         res = colony.run_colony(prob, Params(beta3=2.0, q0=0.5), cfg, seed=seed)
         assert not np.any(np.isnan(res.best_history)) and not np.isnan(res.best_length)
         if not opt.success:
             assert not res.success and res.best_length == np.inf
             continue
+        assert res.success or not must
         if res.success:
             assert_valid_path(prob, res.best_nodes, res.best_length)
             assert res.best_length >= opt.length  # exact: both sum in path order from 0
