@@ -58,8 +58,9 @@ import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 from jax.sharding import AxisType, NamedSharding, PartitionSpec  # noqa: E402
 
-from fuzzy_acs_jax import pursuit  # noqa: E402
 from fuzzy_acs_jax import reference_pursuit_numpy as ref  # noqa: E402
+from fuzzy_acs_jax.controller import PursuitConfig, PursuitParams  # noqa: E402
+from fuzzy_acs_jax.rollout import rollout, rollout_batch  # noqa: E402
 from fuzzy_acs_jax.kinematics import DiffDrive  # noqa: E402
 
 
@@ -94,47 +95,40 @@ def best_time(fn, repeats):
     return min(times)
 
 
-def main():
-    n, t_steps, m = ARGS.robots, ARGS.steps, ARGS.waypoints
-    wps, n_valid, start = make_problem(n, m, ARGS.seed)
-    params = pursuit.PursuitParams()
-    robot = DiffDrive()
-    config = pursuit.PursuitConfig(horizon=t_steps, max_waypoints=m)
-    args = (
-        jnp.asarray(wps, jnp.float32),
-        jnp.asarray(n_valid, jnp.int32),
-        jnp.asarray(start, jnp.float32),
-    )
+def jax_rows(args, params, robot, config):
+    """Times the three JAX variants -> (rows, metrics of vmap, batch, sharded or None)."""
     rows = []
 
     def jax_case(name, fn, call_args):
-        jitted = jax.jit(fn)
-        t0 = time.perf_counter()
-        compiled = jitted.lower(*call_args).compile()
-        t_compile = time.perf_counter() - t0
+        compiled_t0 = time.perf_counter()
+        compiled = jax.jit(fn).lower(*call_args).compile()
+        t_compile = time.perf_counter() - compiled_t0
         jax.block_until_ready(compiled(*call_args))  # warm-up
         t_run = best_time(lambda: compiled(*call_args), ARGS.repeats)
-        out = compiled(*call_args)
         rows.append((name, t_run, t_compile))
-        return jax.device_get(out)
+        return jax.device_get(compiled(*call_args))
 
     def vmapped(w, nv, s):
-        return jax.vmap(lambda a, b, c: pursuit.rollout(a, b, c, params, robot, config)[1])(w, nv, s)
+        return jax.vmap(lambda a, b, c: rollout(a, b, c, params, robot, config)[1])(w, nv, s)
 
     def batched(w, nv, s):
-        return pursuit.rollout_batch(w, nv, s, params, robot, config)[1]
+        return rollout_batch(w, nv, s, params, robot, config)[1]
 
     m_vmap = jax_case("JAX `jit(vmap(rollout))`, 1 device", vmapped, args)
     m_batch = jax_case("JAX `rollout_batch`, 1 device", batched, args)
     n_dev = len(jax.devices())
     m_shard = None
-    if n_dev > 1 and n % n_dev == 0:
+    if n_dev > 1 and args[0].shape[0] % n_dev == 0:
         mesh = jax.make_mesh((n_dev,), ("robots",), axis_types=(AxisType.Auto,))
         sh = NamedSharding(mesh, PartitionSpec("robots"))
         sharded = tuple(jax.device_put(a, sh) for a in args)
         m_shard = jax_case(f"JAX `rollout_batch`, robots sharded over {n_dev} devices", batched, sharded)
+    return rows, m_vmap, m_batch, m_shard
 
-    # NumPy vectorised across all robots
+
+def numpy_baselines(wps, n_valid, start, params, robot, config):
+    """(vectorised result, its time, loop step counts, loop subset time, scaled loop time)."""
+    n, t_steps = wps.shape[0], config.horizon
     kw = dict(
         lookahead=float(params.lookahead_m),
         v=float(params.v_m_s),
@@ -150,8 +144,6 @@ def main():
     t0 = time.perf_counter()
     vec = ref.simulate_vectorized(wps, n_valid, start, horizon=t_steps, **kw)
     t_vec = time.perf_counter() - t0
-
-    # NumPy loop, one robot at a time, on a subset, scaled
     k = min(ARGS.loop_robots, n)
     loop_steps = []
     t0 = time.perf_counter()
@@ -159,7 +151,24 @@ def main():
         out = ref.simulate_loop(wps[i, : n_valid[i]], start[i], max_steps=t_steps, **kw)
         loop_steps.append(out["steps"])
     t_loop_subset = time.perf_counter() - t0
-    t_loop = t_loop_subset * n / k
+    return vec, t_vec, loop_steps, t_loop_subset, t_loop_subset * n / k
+
+
+def main():
+    n, t_steps, m = ARGS.robots, ARGS.steps, ARGS.waypoints
+    wps, n_valid, start = make_problem(n, m, ARGS.seed)
+    params = PursuitParams()
+    robot = DiffDrive()
+    config = PursuitConfig(horizon=t_steps, max_waypoints=m)
+    args = (
+        jnp.asarray(wps, jnp.float32),
+        jnp.asarray(n_valid, jnp.int32),
+        jnp.asarray(start, jnp.float32),
+    )
+    rows, m_vmap, m_batch, m_shard = jax_rows(args, params, robot, config)
+    vec, t_vec, loop_steps, t_loop_subset, t_loop = numpy_baselines(wps, n_valid, start, params, robot, config)
+    k = len(loop_steps)
+    n_dev = len(jax.devices())
 
     # agreement
     steps_jax = np.asarray(m_batch.steps)

@@ -7,6 +7,7 @@ call. Prints a markdown table; this chose ``following.THESIS_PURSUIT`` (lookahea
 
 Run: ``python experiments/study_lookahead.py``.
 """
+import dataclasses
 import math
 
 import jax
@@ -14,10 +15,12 @@ import jax.numpy as jnp
 import numpy as np
 
 from fuzzy_acs_jax import maps, optimum, problem
-from fuzzy_acs_jax.following import THESIS_PURSUIT, horizon_for
-from fuzzy_acs_jax.kinematics import DiffDrive
+from fuzzy_acs_jax.controller import PursuitConfig
+from fuzzy_acs_jax.following import THESIS_PURSUIT, horizon_for, pad_path
 from fuzzy_acs_jax.io import versions
-from fuzzy_acs_jax.pursuit import PursuitConfig, distance_field_px, pad_path, rollout
+from fuzzy_acs_jax.kinematics import DiffDrive
+from fuzzy_acs_jax.maps import distance_field_px
+from fuzzy_acs_jax.rollout import rollout
 
 
 def main():
@@ -31,7 +34,7 @@ def main():
     padded, n = pad_path(wp, cfg.max_waypoints)
     start = np.array([wp[0, 0], wp[0, 1], math.atan2(wp[1, 1] - wp[0, 1], wp[1, 0] - wp[0, 0])], np.float32)
     dist = distance_field_px(m.occupied)
-    params = THESIS_PURSUIT.__class__(**{**THESIS_PURSUIT.__dict__, "lookahead_m": jnp.asarray(lookaheads)})
+    params = dataclasses.replace(THESIS_PURSUIT, lookahead_m=jnp.asarray(lookaheads))
     axes = jax.tree_util.tree_map(lambda x: 0 if jnp.ndim(x) else None, params)
     run = jax.vmap(lambda p: rollout(padded, n, start, p, DiffDrive(), cfg, dist, np.float32(res))[1], in_axes=(axes,))
     met = jax.device_get(run(params))

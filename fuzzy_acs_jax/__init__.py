@@ -22,7 +22,7 @@ from .params import ColonyConfig, Params
 from .planner import PlanResult, plan, plan_problem
 from .presets import get_preset
 from .problem import Problem, build_problem
-from .pursuit import PursuitConfig, PursuitParams
+from .controller import PursuitConfig, PursuitParams
 from .sweep import sweep
 
 __version__ = "0.1.0"

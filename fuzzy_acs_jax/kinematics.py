@@ -1,38 +1,11 @@
 """Differential-drive kinematics of the thesis robot, in metres, seconds and radians.
 
-The thesis (NOTES.md section 1.8, thesis Sec. 2.4-2.6) models a two-wheeled differential-drive
-robot of 40 cm diameter with wheel base (track width) L and wheel rim speeds vl, vr:
-
-    v = (vr + vl) / 2,    omega = (vr - vl) / L,
-    R = (L / 2) (vl + vr) / (vr - vl),    ICC = (x - R sin(theta), y + R cos(theta)),
-
-and moves the pose by rotating it about the ICC by omega * dt (the exact arc). Here the wheel
-speeds are angular speeds in rad/s, so the rim speeds are ``wheel_radius_m * w``.
-
-Two integrators are provided, selected by a static string name (``INTEGRATORS``):
-
-* ``"exact"``: the ICC rotation in its singularity-free form (NOTES.md section 2)::
-
-      x += v dt S(omega dt / 2) cos(theta + omega dt / 2)
-      y += v dt S(omega dt / 2) sin(theta + omega dt / 2)
-      theta += omega dt,       S(u) = sin(u) / u = jnp.sinc(u / pi),
-
-  which equals the ICC rotation for omega != 0, is a straight line for omega = 0, and has
-  finite values *and gradients* everywhere (``jnp.sinc`` is smooth at 0), unlike the textbook
-  form with R = v / omega.
-* ``"euler"``: forward Euler, ``pose += [v cos(theta), v sin(theta), omega] dt``; this is what
-  MATLAB's example robot does (``robotCurrentPose + derivative(robot, ...) * sampleTime``,
-  NOTES.md section 2). Its position error is O(dt) per unit time (O(dt^2) per step).
-
-Wheel-speed limits are applied per wheel (each wheel clipped independently to
-``[-max_wheel_speed, max_wheel_speed]``), also when the robot is commanded with (v, omega):
-the twist is converted to wheel speeds, clipped, and converted back (``clamp_twist``). Clipping
-wheels independently is what a motor driver does and what the issue asks for; it changes the
-curvature of a saturated command. ``clamp_twist(..., mode="scale")`` is offered as the
-curvature-preserving alternative (both wheels scaled by the same factor).
-
-Poses are ``f32[3]`` = (x [m], y [m], theta [rad]); all functions broadcast over leading batch
-axes only through ``jax.vmap``: write them for one robot.
+Thesis Sec. 2.4-2.6 (``../shared/thesis/NOTES.md`` 1.8): v = (vr + vl) / 2, omega = (vr - vl) / L,
+the pose rotated about the ICC by omega dt. Two integrators (``INTEGRATORS``): ``"exact"``, the
+ICC arc in its singularity-free sinc form (NOTES.md 2), finite values and gradients at omega = 0;
+``"euler"``, MATLAB's example robot. Wheel limits per wheel (``clamp_twist``) or scaled together.
+Wheel speeds are angular [rad/s]; functions are written for one robot (vmap them). Formulas and
+choices: ``docs/DESIGN_pursuit.md``.
 """
 
 from __future__ import annotations
@@ -42,6 +15,9 @@ from typing import Literal
 
 import jax
 import jax.numpy as jnp
+import numpy as np
+
+from .validation import check_choice, check_range, pytree_dataclass
 
 Array = jax.Array
 
@@ -62,10 +38,27 @@ __all__ = [
 ]
 
 
-@jax.tree_util.register_dataclass
+def check_range_or_inf(owner: str, name: str, value, lo: float, *, lo_open: bool) -> None:
+    """``validation.check_range(owner, name, value, lo)`` where +inf (a limit switched off) is
+    allowed; tracers are not checked."""
+    if isinstance(value, jax.core.Tracer):
+        return
+    try:
+        v = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        v = value  # check_range names the bad value
+    else:
+        v = np.where(np.isposinf(v), np.finfo(np.float64).max, v)
+    check_range(owner, name, v, lo, lo_open=lo_open)
+
+
+@pytree_dataclass
 @dataclasses.dataclass(frozen=True)
 class DiffDrive:
     """A differential-drive robot. Every field is a pytree leaf, so robots vmap and differentiate.
+
+    Checked on construction (``validation``): track width and wheel radius > 0, wheel speed
+    limit > 0 (inf allowed), footprint radius >= 0; tracers are not checked.
 
     Attributes:
         track_width_m: distance between the wheel contact points, L [m] (NOTES.md 1.8). Default
@@ -86,6 +79,12 @@ class DiffDrive:
     wheel_radius_m: float | Array = 0.05  # f32[] [m]
     max_wheel_speed: float | Array = 20.0  # f32[] [rad/s]
     footprint_radius_m: float | Array = 0.2  # f32[] [m]
+
+    def __post_init__(self):
+        check_range("DiffDrive", "track_width_m", self.track_width_m, 0.0, lo_open=True)
+        check_range("DiffDrive", "wheel_radius_m", self.wheel_radius_m, 0.0, lo_open=True)
+        check_range_or_inf("DiffDrive", "max_wheel_speed", self.max_wheel_speed, 0.0, lo_open=True)
+        check_range("DiffDrive", "footprint_radius_m", self.footprint_radius_m, 0.0)
 
 
 def wheel_speeds_from_twist(v: Array, omega: Array, robot: DiffDrive) -> tuple[Array, Array]:
@@ -158,14 +157,13 @@ def clamp_twist(
         (v, omega) achievable by the wheels, f32[] [m/s], [rad/s].
     """
     wl, wr = wheel_speeds_from_twist(v, omega, robot)
+    check_choice("clamp_twist", "mode", mode, CLAMP_MODES)
     if mode == "per_wheel":
         wl, wr = clamp_wheel_speeds(wl, wr, robot)
-    elif mode == "scale":
+    else:
         peak = jnp.maximum(jnp.abs(wl), jnp.abs(wr))
         factor = jnp.maximum(1.0, peak / robot.max_wheel_speed)
         wl, wr = wl / factor, wr / factor
-    else:
-        raise ValueError(f"clamp mode must be one of {CLAMP_MODES}, got {mode!r}")
     return twist_from_wheel_speeds(wl, wr, robot)
 
 
@@ -230,8 +228,7 @@ def step(
     Returns:
         f32[3] the pose after dt.
     """
+    check_choice("step", "integrator", integrator, INTEGRATORS)
     if integrator == "exact":
         return step_exact(pose, v, omega, dt)
-    if integrator == "euler":
-        return step_euler(pose, v, omega, dt)
-    raise ValueError(f"integrator must be one of {INTEGRATORS}, got {integrator!r}")
+    return step_euler(pose, v, omega, dt)

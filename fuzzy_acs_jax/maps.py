@@ -46,6 +46,8 @@ __all__ = [
     "builtin_map",
     "THESIS_START",
     "THESIS_GOAL",
+    "distance_field_px",
+    "clearance_m",
 ]
 
 #: The thesis's start and goal in pixels (NOTES.md section 1.1).
@@ -419,3 +421,62 @@ def builtin_map() -> OccupancyMap:
     Made by ``scripts/make_thesis_map.py``; 1 px = 2 cm; start (50, 50), goal (250, 250).
     """
     return load_image(builtin_map_path(), threshold=0.5, resolution_m=0.02)
+
+
+# ----------------------------------------------------------------------------------------------
+# Clearance of a robot footprint (used by the pure pursuit rollout, fuzzy_acs_jax.rollout)
+# ----------------------------------------------------------------------------------------------
+def distance_field_px(occupancy: np.ndarray) -> np.ndarray:
+    """:func:`distance_field` capped at H + W, for :func:`clearance_m`.
+
+    The cap keeps the bilinear lookup from multiplying an infinity by a zero weight on a map with
+    no obstacle.
+
+    Args:
+      occupancy: bool [H, W], True = blocked.
+    Returns:
+      f32 [H, W] distance in pixels (0 on blocked pixels; H + W where nothing is blocked).
+    """
+    occ = np.asarray(occupancy, bool)
+    if occ.ndim != 2:
+        raise ValueError(f"occupancy must be a 2-D bool array, got shape {occ.shape}")
+    h, w = occ.shape
+    return np.minimum(distance_field(occ), np.float32(h + w))
+
+
+def clearance_m(position, distance_px, resolution_m, footprint_radius_m):
+    """Clearance [m] of a disk footprint centred at ``position`` (JAX, traceable).
+
+    clearance = resolution * min(D(p) - 1/2, distance to the map edge) - footprint radius, with D
+    the bilinear interpolation of the distance field at p = position / resolution (pixels,
+    x = column, y = row, pixel centres at integers). The half pixel turns the centre-to-centre
+    distance into the distance to the blocked pixel's square (exact along the axes, at most
+    0.21 px optimistic on diagonals). The map edge (half a pixel beyond the outer pixel centres)
+    counts as an obstacle.
+
+    Args:
+      position: f32 [2, *B] (x, y) [m].
+      distance_px: f32 [H, W] from :func:`distance_field_px`.
+      resolution_m: f32 [] metres per pixel.
+      footprint_radius_m: f32 [] or [*B] [m].
+    Returns:
+      f32 [*B]; negative means the footprint overlaps a blocked pixel or leaves the map.
+    """
+    import jax.numpy as jnp  # maps is host-side NumPy; only this helper runs under jit
+
+    h, w = distance_px.shape
+    p0 = position[0] / resolution_m
+    p1 = position[1] / resolution_m
+    x = jnp.clip(p0, 0.0, w - 1.0)
+    y = jnp.clip(p1, 0.0, h - 1.0)
+    x0 = jnp.clip(jnp.floor(x), 0, max(w - 2, 0)).astype(jnp.int32)
+    y0 = jnp.clip(jnp.floor(y), 0, max(h - 2, 0)).astype(jnp.int32)
+    x1 = jnp.minimum(x0 + 1, w - 1)
+    y1 = jnp.minimum(y0 + 1, h - 1)
+    fx = x - x0
+    fy = y - y0
+    top = (1 - fx) * distance_px[y0, x0] + fx * distance_px[y0, x1]
+    bottom = (1 - fx) * distance_px[y1, x0] + fx * distance_px[y1, x1]
+    d = (1 - fy) * top + fy * bottom - 0.5
+    edge = jnp.minimum(jnp.minimum(p0 + 0.5, w - 0.5 - p0), jnp.minimum(p1 + 0.5, h - 0.5 - p1))
+    return resolution_m * jnp.minimum(d, edge) - footprint_radius_m

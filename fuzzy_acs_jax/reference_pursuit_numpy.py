@@ -7,7 +7,7 @@
 * ``simulate_loop``: MATLAB's example loop (``while distanceToGoal > goalRadius``) around it,
   with ``differentialDriveKinematics`` ("VehicleSpeedHeadingRate") and forward Euler by default
   (``robotCurrentPose + vel * sampleTime``), optionally the exact arc and wheel limits so that it
-  is the same robot as ``fuzzy_acs_jax.pursuit.rollout``.
+  is the same robot as ``fuzzy_acs_jax.rollout.rollout``.
 * ``simulate_vectorized``: the same controller and loop vectorised across N robots with NumPy
   (padded paths, masks), until every robot is done or the horizon is reached.
 
@@ -232,6 +232,71 @@ def _closest_batch(pt1, pt2, ref):
     return point, np.sum(diff * diff, axis=-1)
 
 
+def _vec_project(wp, rows, j, valid_seg, cum, proj, k, first, pos, lookahead):
+    """computeProjectionPoint for N robots -> (new_k int[N], new projection f64[N, 2])."""
+    seg_start, seg_end = wp[:, :-1], wp[:, 1:]
+    end_k = wp[rows, k + 1]
+    p0, d0 = _closest_batch(proj, end_k, pos)
+    dist0 = np.linalg.norm(p0 - end_k, axis=1)
+    pj, dj = _closest_batch(seg_start, seg_end, pos[:, None, :])
+    before = dist0[:, None] + cum[:, :-1] - cum[rows, k + 1][:, None]
+    searched = (j > k[:, None]) & valid_seg & (first[:, None] | (before <= lookahead))
+    cand = np.concatenate([d0[:, None], np.where(searched, dj, np.inf)], axis=1)
+    best = np.argmin(cand, axis=1)  # the first minimum: MATLAB's strict `<` in loop order
+    new_k = np.where(best == 0, k, best - 1)
+    new_proj = np.where((best == 0)[:, None], p0, pj[rows, np.maximum(best - 1, 0)])
+    return new_k, new_proj
+
+
+def _vec_lookahead(wp, rows, j, valid_seg, cum, seg_len, last_seg, new_k, new_proj, lookahead):
+    """getLookaheadPoint for N robots -> f64[N, 2]."""
+    end_nk = wp[rows, new_k + 1]
+    dist_nk = np.linalg.norm(new_proj - end_nk, axis=1)
+    reach = dist_nk[:, None] + cum[:, 1:] - cum[rows, new_k + 1][:, None]
+    hit = (j >= new_k[:, None]) & valid_seg & (reach - lookahead >= 0)
+    la_j = np.where(hit.any(axis=1), np.argmax(hit, axis=1), np.maximum(last_seg, new_k))
+    over = reach[rows, la_j] - lookahead
+    on_cur = la_j == new_k
+    start = np.where(on_cur[:, None], new_proj, wp[rows, la_j])
+    end = wp[rows, la_j + 1]
+    slen = np.where(on_cur, dist_nk, seg_len[rows, la_j])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        frac = over / np.where(slen > 0, slen, 1.0)
+    interp = (slen > 0) & (frac > 0)
+    frac = np.where(interp, frac, 0.0)[:, None]
+    return np.where(interp[:, None], frac * start + (1 - frac) * end, end)
+
+
+def _vec_command_and_step(pose, la, lookahead, v, max_omega, dt, mode, integrator, track_width,
+                          wheel_radius, max_wheel_speed):
+    """The command for the lookahead points, the wheel limits and one step -> f64[N, 3]."""
+    pos = pose[:, :2]
+    slope = np.arctan2(la[:, 1] - pos[:, 1], la[:, 0] - pos[:, 0])
+    shifted = slope - pose[:, 2] + np.pi
+    wrapped = np.mod(shifted, 2 * np.pi)
+    wrapped = np.where((wrapped == 0) & (shifted > 0), 2 * np.pi, wrapped)
+    alpha = wrapped - np.pi
+    w = 2 * np.sin(alpha) / lookahead
+    if mode == "geometric":
+        w = v * w
+    behind = np.abs(np.abs(alpha) - np.pi) < np.sqrt(np.finfo(np.float64).eps)
+    w = np.where(behind, np.sign(w) * (1.0 if mode == "matlab" else v), w)
+    w = np.clip(w, -max_omega, max_omega)
+    vv = np.full(pose.shape[0], float(v))
+    if math.isfinite(max_wheel_speed):
+        wl = np.clip((vv - 0.5 * track_width * w) / wheel_radius, -max_wheel_speed, max_wheel_speed)
+        wr = np.clip((vv + 0.5 * track_width * w) / wheel_radius, -max_wheel_speed, max_wheel_speed)
+        vv = 0.5 * wheel_radius * (wr + wl)
+        w = wheel_radius * (wr - wl) / track_width
+    th = pose[:, 2]
+    if integrator == "euler":
+        return np.stack([pos[:, 0] + vv * np.cos(th) * dt, pos[:, 1] + vv * np.sin(th) * dt, th + w * dt], axis=1)
+    half = 0.5 * w * dt
+    chord = vv * dt * np.sinc(half / np.pi)
+    return np.stack([pos[:, 0] + chord * np.cos(th + half), pos[:, 1] + chord * np.sin(th + half), th + w * dt],
+                    axis=1)
+
+
 def simulate_vectorized(
     waypoints,
     n_valid,
@@ -265,9 +330,8 @@ def simulate_vectorized(
     pose = np.array(start_poses, dtype=np.float64).reshape(n_rob, 3)
     rows = np.arange(n_rob)
     j = np.arange(m - 1)[None, :]
-    seg_start, seg_end = wp[:, :-1], wp[:, 1:]
     valid_seg = j < (n_valid[:, None] - 1)
-    seg_len = np.where(valid_seg, np.linalg.norm(seg_end - seg_start, axis=-1), 0.0)
+    seg_len = np.where(valid_seg, np.linalg.norm(wp[:, 1:] - wp[:, :-1], axis=-1), 0.0)
     cum = np.concatenate([np.zeros((n_rob, 1)), np.cumsum(seg_len, axis=1)], axis=1)
     goal = wp[rows, n_valid - 1]
     proj = wp[:, 0].copy()
@@ -275,74 +339,14 @@ def simulate_vectorized(
     first = np.ones(n_rob, dtype=bool)
     done = np.linalg.norm(pose[:, :2] - goal, axis=1) <= goal_radius
     steps = np.zeros(n_rob, dtype=np.int64)
-    last_seg = n_valid - 2
     for _ in range(horizon):
         if done.all():
             break
         active = ~done
-        pos = pose[:, :2]
-        # projection
-        end_k = wp[rows, k + 1]
-        p0, d0 = _closest_batch(proj, end_k, pos)
-        dist0 = np.linalg.norm(p0 - end_k, axis=1)
-        pj, dj = _closest_batch(seg_start, seg_end, pos[:, None, :])
-        before = dist0[:, None] + cum[:, :-1] - cum[rows, k + 1][:, None]
-        searched = (j > k[:, None]) & valid_seg & (first[:, None] | (before <= lookahead))
-        cand = np.concatenate([d0[:, None], np.where(searched, dj, np.inf)], axis=1)
-        best = np.argmin(cand, axis=1)
-        new_k = np.where(best == 0, k, best - 1)
-        new_proj = np.where((best == 0)[:, None], p0, pj[rows, np.maximum(best - 1, 0)])
-        # lookahead point
-        end_nk = wp[rows, new_k + 1]
-        dist_nk = np.linalg.norm(new_proj - end_nk, axis=1)
-        reach = dist_nk[:, None] + cum[:, 1:] - cum[rows, new_k + 1][:, None]
-        hit = (j >= new_k[:, None]) & valid_seg & (reach - lookahead >= 0)
-        la_j = np.where(hit.any(axis=1), np.argmax(hit, axis=1), np.maximum(last_seg, new_k))
-        over = reach[rows, la_j] - lookahead
-        on_cur = la_j == new_k
-        start = np.where(on_cur[:, None], new_proj, seg_start[rows, la_j])
-        end = seg_end[rows, la_j]
-        slen = np.where(on_cur, dist_nk, seg_len[rows, la_j])
-        with np.errstate(divide="ignore", invalid="ignore"):
-            frac = over / np.where(slen > 0, slen, 1.0)
-        interp = (slen > 0) & (frac > 0)
-        frac = np.where(interp, frac, 0.0)[:, None]
-        la = np.where(interp[:, None], frac * start + (1 - frac) * end, end)
-        # command
-        slope = np.arctan2(la[:, 1] - pos[:, 1], la[:, 0] - pos[:, 0])
-        shifted = slope - pose[:, 2] + np.pi
-        wrapped = np.mod(shifted, 2 * np.pi)
-        wrapped = np.where((wrapped == 0) & (shifted > 0), 2 * np.pi, wrapped)
-        alpha = wrapped - np.pi
-        w = 2 * np.sin(alpha) / lookahead
-        if mode == "geometric":
-            w = v * w
-        behind = np.abs(np.abs(alpha) - np.pi) < np.sqrt(np.finfo(np.float64).eps)
-        w = np.where(behind, np.sign(w) * (1.0 if mode == "matlab" else v), w)
-        w = np.clip(w, -max_omega, max_omega)
-        vv = np.full(n_rob, float(v))
-        if math.isfinite(max_wheel_speed):
-            wl = np.clip((vv - 0.5 * track_width * w) / wheel_radius, -max_wheel_speed, max_wheel_speed)
-            wr = np.clip((vv + 0.5 * track_width * w) / wheel_radius, -max_wheel_speed, max_wheel_speed)
-            vv = 0.5 * wheel_radius * (wr + wl)
-            w = wheel_radius * (wr - wl) / track_width
-        th = pose[:, 2]
-        if integrator == "euler":
-            new_pose = np.stack(
-                [pos[:, 0] + vv * np.cos(th) * dt, pos[:, 1] + vv * np.sin(th) * dt, th + w * dt],
-                axis=1,
-            )
-        else:
-            half = 0.5 * w * dt
-            chord = vv * dt * np.sinc(half / np.pi)
-            new_pose = np.stack(
-                [
-                    pos[:, 0] + chord * np.cos(th + half),
-                    pos[:, 1] + chord * np.sin(th + half),
-                    th + w * dt,
-                ],
-                axis=1,
-            )
+        new_k, new_proj = _vec_project(wp, rows, j, valid_seg, cum, proj, k, first, pose[:, :2], lookahead)
+        la = _vec_lookahead(wp, rows, j, valid_seg, cum, seg_len, n_valid - 2, new_k, new_proj, lookahead)
+        new_pose = _vec_command_and_step(pose, la, lookahead, v, max_omega, dt, mode, integrator,
+                                         track_width, wheel_radius, max_wheel_speed)
         pose = np.where(active[:, None], new_pose, pose)
         proj = np.where(active[:, None], new_proj, proj)
         k = np.where(active, new_k, k)

@@ -2,6 +2,7 @@
 
 import math
 
+import chex
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -154,7 +155,33 @@ def test_robot_is_a_pytree_of_leaves_and_vmaps():
 
 
 def test_bad_names_raise():
-    with pytest.raises(ValueError, match="integrator"):
+    with pytest.raises(ValueError, match=r"step integrator must be one of \('exact', 'euler'\), got 'rk4'"):
         K.step(jnp.zeros(3), 0.1, 0.0, 0.1, "rk4")
-    with pytest.raises(ValueError, match="clamp mode"):
+    with pytest.raises(ValueError, match=r"clamp_twist mode must be one of \('per_wheel', 'scale'\)"):
         K.clamp_twist(0.1, 0.0, DiffDrive(), mode="nope")
+
+
+def test_robot_checks_itself_but_not_under_tree_operations():
+    with pytest.raises(ValueError, match=r"DiffDrive track_width_m = 0.0 is outside the allowed range \(0, inf\)"):
+        DiffDrive(track_width_m=0.0)
+    with pytest.raises(ValueError, match=r"DiffDrive footprint_radius_m = -0.1 is outside the allowed range \[0, inf\)"):
+        DiffDrive(footprint_radius_m=-0.1)
+    with pytest.raises(ValueError, match="DiffDrive wheel_radius_m = nan"):
+        DiffDrive(wheel_radius_m=math.nan)
+    with pytest.raises(ValueError, match="DiffDrive max_wheel_speed = -1.0"):
+        DiffDrive(max_wheel_speed=-1.0)
+    assert DiffDrive(max_wheel_speed=math.inf).max_wheel_speed == math.inf  # no limit
+    spec = jax.tree.map(lambda _: None, DiffDrive())  # an in_axes spec: not checked
+    assert spec.track_width_m is None
+    out = jax.jit(lambda w: K.twist_from_wheel_speeds(1.0, 2.0, DiffDrive(track_width_m=w)))(0.5)
+    np.testing.assert_allclose(out[1], 0.05 / 0.5, rtol=1e-6)
+
+
+@pytest.mark.parametrize("integrator", K.INTEGRATORS)
+def test_step_shapes_and_dtypes(integrator):
+    out = K.step(jnp.zeros(3, jnp.float32), jnp.float32(0.3), jnp.float32(1.0), 0.1, integrator)
+    chex.assert_shape(out, (3,))
+    chex.assert_type(out, jnp.float32)
+    v, w = K.clamp_twist(jnp.float32(0.3), jnp.float32(9.0), DiffDrive())
+    chex.assert_shape((v, w), ())
+    chex.assert_type((v, w), jnp.float32)
