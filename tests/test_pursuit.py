@@ -41,6 +41,10 @@ def matlab_example():
 
 def test_matlab_mode_equals_numpy_transcription_on_matlab_example(matlab_example):
     traj, m = matlab_example
+    chex.assert_shape([traj.poses], (400, 3))
+    chex.assert_shape([traj.commands, traj.wheel_speeds, traj.lookahead], (400, 2))
+    chex.assert_shape([traj.cross_track, traj.done], (400,))
+    chex.assert_shape(jax.tree.leaves(m), ())
     ref = R.simulate_loop(MATLAB_PATH, MATLAB_START)  # the example's own values
     assert ref["reached"] and bool(m.reached)
     assert int(m.steps) == ref["steps"] == 285
@@ -145,6 +149,10 @@ def test_vmapped_equals_looped_and_batch():
     chex.assert_shape(traj_b.commands, (n, 150, 2))
     chex.assert_shape(traj_b.wheel_speeds, (n, 150, 2))
     chex.assert_shape(traj_b.done, (n, 150))
+    chex.assert_type([traj_b.poses, traj_b.commands, met_b.cross_track_mean_m, met_b.min_clearance_m], jnp.float32)
+    chex.assert_type([met_b.steps, met_v.steps], jnp.int32)
+    chex.assert_type([met_b.reached, traj_b.done], jnp.bool_)
+    chex.assert_shape([met_b.steps, met_b.reached, met_b.smoothness], (n,))
     np.testing.assert_allclose(traj_b.poses, traj_v.poses, atol=1e-4)
     np.testing.assert_array_equal(met_b.steps, met_v.steps)
     np.testing.assert_allclose(met_b.cross_track_mean_m, met_v.cross_track_mean_m, atol=1e-5)
