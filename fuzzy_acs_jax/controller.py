@@ -196,25 +196,26 @@ def inv_len2(vx: Array, vy: Array) -> Array:
     return jnp.where(len2 > 0, 1.0 / jnp.where(len2 > 0, len2, 1.0), 0.0)
 
 
-def segment_sq_dist(rx, ry, vx, vy, inv, d_start, d_end):
+def segment_sq_dist(rx, ry, vx, vy, inv, d_start):
     """MATLAB ``closestPointOnLine``'s (squared) distance, one formula for every comparison.
 
     With r = pt2 - ref and v = pt2 - pt1, MATLAB's alpha is t = clip((v . r) / |v|^2, 0, 1) and
-    the closest point pt2 - t v. At the ends the result is the waypoint's own squared distance
-    (``d_start`` at t = 1, ``d_end`` at t = 0) rather than |r - t v|^2, so two segments whose
-    closest point is the same waypoint give bit-identical distances and MATLAB's strict ``<``
-    keeps the earlier one (a zero-length segment, inv = 0, is its one point).
+    the closest point pt2 - t v, so the distance is |r - t v|^2. Both ends are exact: at t = 0 it
+    is rx^2 + ry^2 (r - 0 v = r exactly), and at t = 1 it is ``d_start`` = |pt1 - ref|^2, computed
+    by the caller as (pt1 - ref)^2 the same way. Two segments whose closest point is the same
+    waypoint therefore give bit-identical distances and MATLAB's strict ``<`` keeps the earlier
+    one (a zero-length segment, inv = 0, is its one point).
 
     Args:
         rx, ry: pt2 - ref [m]. vx, vy: pt2 - pt1 [m]. inv: ``inv_len2(vx, vy)``.
-        d_start, d_end: |pt1 - ref|^2, |pt2 - ref|^2 [m^2].
+        d_start: |pt1 - ref|^2 [m^2], as (pt1x - refx)^2 + (pt1y - refy)^2.
 
     Returns:
         (t, squared distance [m^2]); the closest point is pt1 where t >= 1, else pt2 - t v.
     """
     t = jnp.clip((vx * rx + vy * ry) * inv, 0.0, 1.0)
     dx, dy = rx - t * vx, ry - t * vy
-    return t, jnp.where(t >= 1.0, d_start, jnp.where(t <= 0.0, d_end, dx * dx + dy * dy))
+    return t, jnp.where(t >= 1.0, d_start, dx * dx + dy * dy)
 
 
 def index(n: int, nb: int) -> Array:
@@ -330,17 +331,16 @@ def _project(px, py, state: PursuitState, geo: Geometry, lookahead) -> _Projecti
     m = geo.wp_table.shape[1]
     j = index(m - 1, px.ndim)  # segment j joins waypoints j and j + 1
     k = state.proj_index
-    rwx, rwy = geo.wp_table[0] - px, geo.wp_table[1] - py  # waypoint - position, f32[M, *B]
-    dw = rwx * rwx + rwy * rwy
-    vx, vy = geo.seg_v[0], geo.seg_v[1]
-    t_j, d_j = segment_sq_dist(rwx[1:], rwy[1:], vx, vy, geo.seg_inv_len2, dw[:-1], dw[1:])
+    rsx, rsy = geo.seg_table[0] - px, geo.seg_table[1] - py  # segment start - position
+    rx, ry = geo.seg_table[2] - px, geo.seg_table[3] - py  # segment end - position
+    _, d_j = segment_sq_dist(rx, ry, geo.seg_v[0], geo.seg_v[1], geo.seg_inv_len2, rsx * rsx + rsy * rsy)
     # re-projection onto the rest of segment k, from the old projection point o to its end e
     ex, ey, cum_k1 = take(geo.wp_table, k + 1, axis=1)
     ox, oy = state.proj_point[0], state.proj_point[1]
     vx0, vy0 = ex - ox, ey - oy
     rx0, ry0 = ex - px, ey - py
-    d_o = (ox - px) ** 2 + (oy - py) ** 2
-    t0, d0 = segment_sq_dist(rx0, ry0, vx0, vy0, inv_len2(vx0, vy0), d_o, take(dw, k + 1))
+    rox, roy = ox - px, oy - py
+    t0, d0 = segment_sq_dist(rx0, ry0, vx0, vy0, inv_len2(vx0, vy0), rox * rox + roy * roy)
     p0x = jnp.where(t0 >= 1.0, ox, ex - t0 * vx0)
     p0y = jnp.where(t0 >= 1.0, oy, ey - t0 * vy0)
     dist0 = hypot(p0x - ex, p0y - ey)
@@ -353,9 +353,10 @@ def _project(px, py, state: PursuitState, geo: Geometry, lookahead) -> _Projecti
     later = d_best < d0
     best_j = jnp.minimum(first_true(d_search == d_best), m - 2)
     bsx, bsy, bex, bey, _, _ = take(geo.seg_table, best_j, axis=1)
-    bt = take(t_j, best_j)
-    bqx = jnp.where(bt >= 1.0, bsx, bex - bt * (bex - bsx))
-    bqy = jnp.where(bt >= 1.0, bsy, bey - bt * (bey - bsy))
+    bvx, bvy = bex - bsx, bey - bsy  # bit-equal to seg_v[:, best_j]: t_j[best_j] recomputed
+    bt = jnp.clip((bvx * (bex - px) + bvy * (bey - py)) * inv_len2(bvx, bvy), 0.0, 1.0)
+    bqx = jnp.where(bt >= 1.0, bsx, bex - bt * bvx)
+    bqy = jnp.where(bt >= 1.0, bsy, bey - bt * bvy)
     new_k = jnp.where(later, best_j, k).astype(jnp.int32)
     cross_track = safe_sqrt(jnp.min(jnp.where(geo.valid_seg, d_j, jnp.inf), axis=0))
     return _Projection(new_k, jnp.where(later, bqx, p0x), jnp.where(later, bqy, p0y), cross_track)
