@@ -3,14 +3,18 @@
 The pipeline follows the data, one module per stage:
 
 * :mod:`~fuzzy_acs_jax.maps` - load / inflate -> :class:`OccupancyMap`
-* :mod:`~fuzzy_acs_jax.problem` - lattice, stencil, collision rule -> :class:`Problem`
+* :mod:`~fuzzy_acs_jax.geometry` - stencil, touched cells, the collision rule, rays
+* :mod:`~fuzzy_acs_jax.problem` - lattice, moves, compact table -> :class:`Problem`
 * :mod:`~fuzzy_acs_jax.attract` - fuzzy, polar and goal attractiveness
-* :mod:`~fuzzy_acs_jax.colony` - ACS / ACS-1997 / MMAS as one XLA program -> :class:`ColonyResult`
+* :mod:`~fuzzy_acs_jax.updates` - pheromone table, local and global updates (thesis / ACS-1997 / MMAS)
+* :mod:`~fuzzy_acs_jax.local_search` - path lengths and the drop / move local search
+* :mod:`~fuzzy_acs_jax.colony` - ``init`` / ``step`` / ``solve`` as one XLA program -> :class:`ColonyResult`
 * :mod:`~fuzzy_acs_jax.optimum` - the exact optimum on the same graph
 * :mod:`~fuzzy_acs_jax.sweep` - parameter grids x seeds in one call
 * :mod:`~fuzzy_acs_jax.planner` - ``plan(...)`` -> :class:`PlanResult` (JSON, figures)
 * :mod:`~fuzzy_acs_jax.kinematics` - differential drive, exact arc / Euler
-* :mod:`~fuzzy_acs_jax.pursuit` - pure pursuit controller and the ``lax.scan`` rollout
+* :mod:`~fuzzy_acs_jax.controller` - the pure pursuit law (MATLAB and geometric modes, regulation)
+* :mod:`~fuzzy_acs_jax.rollout` - the ``lax.scan`` rollout, the batch layout, metrics
 * :mod:`~fuzzy_acs_jax.following` - ``follow(plan)`` -> :class:`FollowResult` (JSON, figures, GIF)
 """
 from .colony import ColonyResult, run_colony, solve

@@ -214,6 +214,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "(default matlab)")
     f.add_argument("--integrator", choices=("exact", "euler"), default="exact",
                    help="exact arc about the ICC (thesis) or forward Euler (MATLAB's example robot) (default exact)")
+    f.add_argument("--allow-collisions", action="store_true",
+                   help="follow waypoints even where a segment crosses an obstacle inflated by the robot radius "
+                        "(by default that is an error naming the segment)")
     f.add_argument("--json", metavar="OUT", help="write reached, collided, the metrics and the trajectory as JSON")
     f.add_argument("--plot", metavar="OUT.png", help="write a figure: map, path, trajectory with footprints, start, "
                    "goal, first collision, v and omega (format from the extension, e.g. .png .pdf .svg)")
@@ -450,7 +453,7 @@ def _cmd_follow(args) -> int:
                     return 0
             progress.stage("following the path (compiling and running the rollout)")
             res = follow(path, m, params=params, dt=args.dt, horizon=args.horizon, mode=args.mode,
-                         integrator=args.integrator)
+                         integrator=args.integrator, allow_collisions=args.allow_collisions)
     except (_UsageError, maps_lib.MapError, ProblemError, ValueError) as err:
         print(f"fuzzy-acs follow: error: {err}", file=sys.stderr)
         return 2

@@ -182,7 +182,7 @@ def validate_path(waypoints, start_pose=None, *, config: PursuitConfig | None = 
             i = int(np.nonzero(~inside)[0][0])
             what = "start_pose" if i == len(wp) else f"waypoint {i} ="
             raise ValueError(f"{what} {pts[i].tolist()} m ({px[i].tolist()} px) lies outside the "
-                             f"{h} x {w} px map at resolution_m={resolution_m}")
+                             f"{w} x {h} px map at resolution_m={resolution_m}")
     return wp
 
 
@@ -244,7 +244,7 @@ def _path_and_map(path, occupancy, robot):
         if waypoints.size == 0 or (waypoints.ndim == 2 and np.isnan(waypoints).any(axis=1).all()):
             raise ValueError("the plan has no path to follow: the waypoint list is empty "
                              f"(shape {waypoints.shape}, NaN rows dropped)")
-    own_map = plan_res is not None and occupancy is None
+    own_map = plan_res is not None and (occupancy is None or occupancy is plan_res.problem.map)
     if own_map:
         occupancy = plan_res.problem.map
     if occupancy is None:
@@ -327,4 +327,5 @@ def follow(
         waypoints_px=clean, poses_px=poses_px, times_s=config.dt * np.arange(1, steps + 1),
         commands=np.asarray(traj.commands[:steps]), wheel_speeds=np.asarray(traj.wheel_speeds[:steps]),
         metrics=metrics, start_pose_px=start_pose, map=occupancy, params=params, robot=robot, config=config,
-        plan=plan_res, timing={"distance_field_s": prep, "compile_and_run_s": run})
+        plan=plan_res, timing={**({} if plan_res is None else {f"plan_{k}": v for k, v in plan_res.timing.items()}),
+                               "distance_field_s": prep, "compile_and_run_s": run})

@@ -5,7 +5,7 @@ the pose rotated about the ICC by omega dt. Two integrators (``INTEGRATORS``): `
 ICC arc in its singularity-free sinc form (NOTES.md 2), finite values and gradients at omega = 0;
 ``"euler"``, MATLAB's example robot. Wheel limits per wheel (``clamp_twist``) or scaled together.
 Wheel speeds are angular [rad/s]; functions are written for one robot (vmap them). Formulas and
-choices: ``docs/DESIGN_pursuit.md``.
+choices: ``docs/DESIGN.md ("Path following")``.
 """
 
 from __future__ import annotations

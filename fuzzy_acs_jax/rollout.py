@@ -6,7 +6,7 @@ section 2): call :func:`fuzzy_acs_jax.controller.controller` on the pose, apply 
 distance to the last waypoint; once within the goal radius everything freezes. ``rollout`` is one
 robot (``jax.vmap`` batches it); ``rollout_batch`` runs the same code with the robots on the minor
 axis (faster on CPU, tested equal). Metrics follow MATLAB ``pathmetrics`` / OMPL. Layout and
-profiling notes: ``docs/DESIGN_pursuit.md``.
+profiling notes: ``docs/DESIGN.md ("Path following")``.
 """
 
 from __future__ import annotations

@@ -141,6 +141,16 @@ def test_follow_a_failed_plan_file_says_so(tmp_path, capsys, no_planning):
     assert rc == 2 and "gone.png', does not exist; give it as MAP" in one_error_line(err)
 
 
+def test_follow_refuses_waypoints_through_a_wall_unless_allowed(tmp_path, capsys, no_planning):
+    """(50, 50) -> (250, 250) is blocked on the built-in map (the thesis's straight line)."""
+    straight = tmp_path / "straight.json"
+    straight.write_text(json.dumps({"success": True, "waypoints": [[50, 50], [250, 250]], "problem": {"map": None}}))
+    rc, _, err = run(capsys, "follow", "--waypoints", str(straight), "--horizon", "20")
+    assert rc == 2 and "crosses an obstacle" in one_error_line(err)
+    rc, out, _ = run(capsys, "follow", "--waypoints", str(straight), "--horizon", "20", "--allow-collisions")
+    assert rc == 0 and "did not reach the goal" in out
+
+
 def test_empty_and_blocked_maps(tmp_path, capsys):
     empty = tmp_path / "e.txt"
     empty.write_text("")

@@ -29,3 +29,11 @@ def run_script(name, args, capsys):
 def test_planner_scripts_run_small(name, args, last, capsys):
     out = run_script(name, args, capsys)
     assert "|---" in out and last in out
+
+
+def test_rollout_scripts_run_small(capsys):
+    out = run_script("bench_rollout.py", ["--robots", "8", "--steps", "40", "--loop-robots", "1", "--repeats", "1",
+                                          "--cpu-devices", "1"], capsys)
+    assert "|---" in out and "rollout_batch" in out
+    out = run_script("study_lookahead.py", [], capsys)
+    assert "| 0.20 |" in out
