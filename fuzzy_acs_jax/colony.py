@@ -16,7 +16,8 @@ is a feasible candidate (NOTES.md section 3).
 >>> colony.result(graph, state)            # look at the pheromone, then go on stepping
 
 The fuzzy term enters through eta (``1 - mu``), so the thesis's "mu_j = 0" exploitation rule is
-the eta_floor = 0 case: a point with mu = 1 has eta 0 and is never chosen. Design notes (the log
+the eta_floor = 0 case: a point with mu = 1 has eta 0 and is never chosen, except the goal under
+``goal_when_visible`` (the goal is where the robot must go, whatever its clearance). Design notes (the log
 domain, the two-level roulette, the walk loop, the batch layout) are in docs/DESIGN.md.
 """
 from __future__ import annotations
@@ -138,6 +139,8 @@ def roulette(weights, u, block: int):
 
 def choose(key, log_w_row, allowed, goal_slot, q0, config: ColonyConfig):
     """One ant's next slot: the ACS state transition rule (NOTES.md 1.6) in the log domain.
+
+    With ``config.goal_when_visible`` a goal in reach is taken whatever its weight (even eta = 0).
 
     Args:
       key: this ant's key for this step. log_w_row: f32[K]. allowed: bool[K] feasible and
@@ -303,8 +306,7 @@ def _batched(graph: MoveGraph, params: Params, keys, config: ColonyConfig) -> Co
     return jax.vmap(result, in_axes=(None, s_axes, 0))(graph, state, metrics)
 
 
-@functools.lru_cache(maxsize=None)
-def make_solver(config: ColonyConfig, batched: bool = False) -> Callable:
+def make_solver(config: ColonyConfig, *, batched: bool = False) -> Callable:
     """A jitted solver for one static config: ``f(graph, params, key) -> ColonyResult``, or with
     ``batched=True`` ``f(graph, params, keys)`` over params leaves f32[B] (or scalars) and keys
     key[B], results with a leading axis B (seed k of a batch == the single run with seed k on
@@ -312,8 +314,12 @@ def make_solver(config: ColonyConfig, batched: bool = False) -> Callable:
     """
     if not isinstance(config, ColonyConfig):
         raise ValueError(f"config must be a fuzzy_acs_jax.ColonyConfig, got {type(config).__name__}")
-    fn = _batched if batched else _solve
-    return jax.jit(functools.partial(fn, config=config))
+    return _jitted(config, bool(batched))
+
+
+@functools.lru_cache(maxsize=64)  # a config sweep does not keep every executable alive
+def _jitted(config: ColonyConfig, batched: bool) -> Callable:
+    return jax.jit(functools.partial(_batched if batched else _solve, config=config))
 
 
 def solve(graph: MoveGraph, params: Params, key, config: ColonyConfig) -> ColonyResult:

@@ -48,7 +48,7 @@ def check_range_or_inf(owner: str, name: str, value, lo: float, *, lo_open: bool
     except (TypeError, ValueError):
         v = value  # check_range names the bad value
     else:
-        v = np.where(np.isposinf(v), np.finfo(np.float64).max, v)
+        v = np.where(np.isposinf(v), np.finfo(np.float32).max, v)  # inf: a finite stand-in that passes
     check_range(owner, name, v, lo, lo_open=lo_open)
 
 

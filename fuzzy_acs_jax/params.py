@@ -10,9 +10,10 @@ from __future__ import annotations
 
 import dataclasses
 
+import jax
 import numpy as np
 
-from .validation import check_bool, check_choice, check_int, check_range, pytree_dataclass
+from .validation import check_bool, check_choice, check_int, check_range, float_leaf, pytree_dataclass
 
 __all__ = ["Params", "ColonyConfig", "VARIANTS", "MEMBERSHIPS", "POLAR_MODES", "LOCAL_SEARCH", "GOAL_METRICS",
            "EVAPORATION", "PARAM_RANGES"]
@@ -34,6 +35,7 @@ PARAM_RANGES = {
     "band_frac1": (0.0, 1.0, False), "band_frac2": (0.0, 1.0, False), "w1": (0.0, None, False),
     "w2": (0.0, None, False), "w3": (0.0, None, False), "mmas_p_best": (0.0, 1.0, True),
 }
+_HI_OPEN = {"mmas_p_best"}  # p_best = 1 would make tau_min 0: the open interval (0, 1)
 
 
 @pytree_dataclass
@@ -59,6 +61,10 @@ class Params:
         (thesis Table 4-1: 50 and 100 of 150 px, i.e. 1/3 and 2/3).
       w1, w2, w3: the band weights (thesis: 1, 2, 3).
       mmas_p_best: MAX-MIN AS p_best in (0, 1) (Stuetzle & Hoos 2000: 0.05).
+
+    Scalars are stored as Python floats and sweep arrays as float32 (one program for 2, 2.0 and
+    ``np.float64(2.0)``); every value must be finite in float32, and those that must be > 0 at
+    least float32's smallest normal number (1.2e-38).
 
     An ant that does not reach the goal within the waypoint cap costs +inf (the thesis's "very
     large cost", section 3.3), so it is never a best ant and deposits nothing.
@@ -88,9 +94,11 @@ class Params:
 
     def __post_init__(self):
         for name, (lo, hi, lo_open) in PARAM_RANGES.items():
-            check_range("parameter", name, getattr(self, name), lo, hi, lo_open=lo_open)
+            value = float_leaf("parameter", name, getattr(self, name))
+            object.__setattr__(self, name, value)
+            check_range("parameter", name, value, lo, hi, lo_open=lo_open, hi_open=name in _HI_OPEN)
         f1, f2 = self.band_frac1, self.band_frac2
-        if all(isinstance(v, (int, float, np.ndarray, np.generic)) for v in (f1, f2)) and np.any(np.asarray(f1) > np.asarray(f2)):
+        if not any(v is None or isinstance(v, jax.core.Tracer) for v in (f1, f2)) and np.any(np.asarray(f1) > np.asarray(f2)):
             raise ValueError(f"parameter band_frac1 ({f1}) must be <= band_frac2 ({f2})")
 
     def replace(self, **changes) -> "Params":
@@ -157,17 +165,17 @@ class ColonyConfig:
 
     def __post_init__(self):
         own = "ColonyConfig"
-        check_int(own, "n_ants", self.n_ants, 1, 100_000)
-        check_int(own, "n_iters", self.n_iters, 1, 10 ** 7)
-        check_int(own, "max_steps", self.max_steps, 1, 10 ** 6)
-        check_int(own, "ls_passes", self.ls_passes, 1, 16)  # each pass is unrolled into the program
-        check_int(own, "roulette_block", self.roulette_block, 1, 4096)
+        # NumPy integers and bools are stored as Python ones (hashing, JSON)
+        for name, hi in (("n_ants", 100_000), ("n_iters", 10 ** 7), ("max_steps", 10 ** 6),
+                         ("ls_passes", 16),  # each pass is unrolled into the program
+                         ("roulette_block", 4096)):
+            object.__setattr__(self, name, check_int(own, name, getattr(self, name), 1, hi))
         for name, allowed in (("variant", VARIANTS), ("membership", MEMBERSHIPS), ("polar", POLAR_MODES),
                               ("local_search", LOCAL_SEARCH), ("goal_metric", GOAL_METRICS),
                               ("evaporation", EVAPORATION)):
             check_choice(own, name, getattr(self, name), allowed)
-        check_bool(own, "goal_when_visible", self.goal_when_visible)
-        check_bool(own, "early_exit", self.early_exit)
+        for name in ("goal_when_visible", "early_exit"):
+            object.__setattr__(self, name, check_bool(own, name, getattr(self, name)))
 
     def replace(self, **changes) -> "ColonyConfig":
         """A copy with some fields changed; validated."""

@@ -135,19 +135,23 @@ def _run_colony(problem: Problem, params: Params, config: ColonyConfig, key, pro
         out = jax.block_until_ready(compiled(g, params, key))
         timing["run_s"] = time.perf_counter() - t
         return out
-    # the same iterations, a tenth at a time (chunk | n_iters: one compile); equal bits (tested)
+    # the same iterations, a tenth at a time (at most two programs: the chunk and the rest);
+    # the same bits as one call (tested)
     n = config.n_iters
-    chunk = max(d for d in range(1, max(n // 10, 1) + 1) if n % d == 0)
+    chunk = -(-n // 10)
+    sizes = [chunk] * (n // chunk) + ([n % chunk] if n % chunk else [])
     t = time.perf_counter()
     init = jax.jit(lambda gg, pp, kk: colony.init(gg, pp, config, kk)).lower(g, params, key).compile()
     state = init(g, params, key)
-    run = jax.jit(functools.partial(colony.run, config=config, n_iters=chunk)).lower(g, params, state).compile()
+    runs = {c: jax.jit(functools.partial(colony.run, config=config, n_iters=c)).lower(g, params, state).compile()
+            for c in set(sizes)}
     timing["compile_s"] = time.perf_counter() - t
     t = time.perf_counter()
-    metrics = []
-    for done in range(chunk, n + 1, chunk):
-        state, m = run(g, params, state)
+    metrics, done = [], 0
+    for c in sizes:
+        state, m = runs[c](g, params, state)
         metrics.append(m)
+        done += c
         best = float(m.best_length[-1])
         progress(f"colony iteration {done}/{n}, best {best:.2f} px" if math.isfinite(best)
                  else f"colony iteration {done}/{n}, no path yet")

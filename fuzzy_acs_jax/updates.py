@@ -134,7 +134,7 @@ def thesis_update(ph, ib: BestPath, gb: BestPath, params: Params, log_eta, graph
     """Evaporation of every edge (eq. 2.18), then the c1 / c2 deposits (NOTES.md section 3 order)."""
     a = params.alpha
     ph = _evaporate_all(ph, _log1m(params.rho), a, config.evaporation == "lazy")
-    base = jnp.log(params.rho * params.deposit_q)
+    base = jnp.log(params.rho) + jnp.log(params.deposit_q)  # no underflow of the product
     ph = _deposit(ph, ib, base + jnp.log(params.c1) + _log_amount(1.0, ib.length), log_eta, a)
     return _deposit(ph, gb, base + jnp.log(params.c2) + _log_amount(1.0, gb.length), log_eta, a)
 

@@ -18,12 +18,34 @@ from typing import Iterable, Sequence
 import jax
 import numpy as np
 
-__all__ = ["check_range", "check_int", "check_choice", "check_bool", "pytree_dataclass", "range_text"]
+__all__ = ["check_range", "check_int", "check_choice", "check_bool", "float_leaf", "pytree_dataclass", "range_text"]
+
+_F32 = np.finfo(np.float32)
+
+
+def float_leaf(owner: str, name: str, value):
+    """A swept number as the colony will see it: a Python float, or a float32 array for a sweep.
+
+    One type per kind of value, so a 2, a 2.0 and a ``np.float64(2.0)`` give the same program (no
+    recompile). Tracers and None (an ``in_axes`` spec) pass unchanged; bools, strings and other
+    objects are refused.
+    """
+    if value is None or isinstance(value, jax.core.Tracer):
+        return value
+    if isinstance(value, (bool, np.bool_, str, bytes)) or (isinstance(value, np.ndarray) and value.dtype == bool):
+        raise ValueError(f"{owner} {name} must be a number or an array of numbers, got {value!r}")
+    if isinstance(value, (int, float, np.integer, np.floating)):
+        return float(value)
+    try:
+        arr = np.asarray(value, dtype=np.float32) if not isinstance(value, jax.Array) else value.astype(np.float32)
+    except (TypeError, ValueError):
+        raise ValueError(f"{owner} {name} must be a number or an array of numbers, got {value!r}") from None
+    return float(arr) if arr.ndim == 0 else arr
 
 
 def _concrete(value) -> np.ndarray | None:
     """The value as a float64 array, or None when it cannot be checked (a tracer, not numeric)."""
-    if isinstance(value, jax.core.Tracer):
+    if value is None or isinstance(value, jax.core.Tracer):
         return None
     try:
         return np.asarray(value, dtype=np.float64)
@@ -54,6 +76,14 @@ def check_range(owner: str, name: str, value, lo=None, hi=None, *, lo_open=False
         first = float(v[bad].ravel()[0]) if v.ndim else float(v)
         raise error(f"{owner} {name} = {first!r} is outside the allowed range "
                     f"{range_text(lo, hi, lo_open, hi_open)}")
+    # the programs run in float32: a value must not overflow there, nor, where 0 is excluded,
+    # fall below its smallest normal number (the CPU flushes subnormals to 0, log(0) = -inf)
+    small = lo_open and lo == 0
+    bad = (np.abs(v) > _F32.max) | (small & (v < _F32.tiny))
+    if np.any(bad):
+        first = float(v[bad].ravel()[0]) if v.ndim else float(v)
+        raise error(f"{owner} {name} = {first!r} is outside what float32 holds: the allowed range is "
+                    f"[{_F32.tiny:.3g}, {_F32.max:.3g}]" if small else f"[{-_F32.max:.3g}, {_F32.max:.3g}]")
     return value
 
 

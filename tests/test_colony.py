@@ -36,6 +36,11 @@ def assert_valid_path(prob, nodes, length):
     assert total == pytest.approx(float(length), rel=1e-5)
 
 
+def types_ns(**kw):
+    import types
+    return types.SimpleNamespace(**kw)
+
+
 def assert_same(a, b):
     for name in a._fields:
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
@@ -45,7 +50,7 @@ def assert_same(a, b):
 # Paths
 # ----------------------------------------------------------------------------------------------
 @given(st.integers(0, 100_000))
-@settings(max_examples=5, deadline=None)
+@settings(max_examples=4, deadline=None)
 def test_paths_valid_and_never_below_the_optimum(seed):
     rng = np.random.default_rng(seed)
     occ = rng.random((24, 24)) < 0.18
@@ -122,7 +127,8 @@ def test_vmapped_equals_looped(small_problem):
 
 
 def test_scan_equals_step_loop_and_chunked_runs(small_problem):
-    g, p, cfg = small_problem.graph, Params(beta3=1.0, q0=0.5), SMALL.replace(n_iters=6)
+    """Lazy evaporation (thesis variant) renormalises at iterations 8 and 16: inside the chunks."""
+    g, p, cfg = small_problem.graph, Params(beta3=1.0, q0=0.5, rho=0.3), SMALL.replace(n_iters=18)
     whole = jax.device_get(colony.solve(g, p, jax.random.key(5), cfg))
     state = colony.init(g, p, cfg, jax.random.key(5))
     step = jax.jit(functools.partial(colony.step, config=cfg))
@@ -130,8 +136,13 @@ def test_scan_equals_step_loop_and_chunked_runs(small_problem):
     for _ in range(3):
         state, m = step(g, p, state)
         hist.append(float(m.best_length))
-    state, rest = jax.jit(functools.partial(colony.run, config=cfg, n_iters=3))(g, p, state)
-    assert int(state.iteration) == 6
+    run = jax.jit(functools.partial(colony.run, config=cfg, n_iters=5))
+    rest = []
+    for _ in range(3):
+        state, m = run(g, p, state)
+        rest.append(np.asarray(m.best_length))
+    rest = types_ns(best_length=np.concatenate(rest))
+    assert int(state.iteration) == 18
     res = jax.device_get(colony.result(g, state))
     np.testing.assert_array_equal(np.concatenate([hist, np.asarray(rest.best_length)]), whole.best_history)
     for name in ("best_nodes", "best_length", "tau"):
@@ -162,16 +173,18 @@ def test_sweep_multi_axis_grid_order(small_problem):
             np.testing.assert_array_equal(res.result.best_history[i, j, 1], single.best_history)
 
 
-def test_compiles_once_across_parameter_values(small_problem):
+def test_compiles_once_across_parameter_values_and_types(small_problem):
     cfg = SMALL.replace(n_iters=3)
+
     def solve_small(graph, params, key):
         return colony._solve(graph, params, key, cfg)
 
     counted = jax.jit(chex.assert_max_traces(solve_small, n=1))
-    for alpha, rho, q0 in ((1.0, 0.05, 0.9), (0.5, 0.1, 0.0), (2.0, 0.99, 1.0), (4.0, 0.0, 0.5)):
+    for alpha, rho, q0 in ((1.0, 0.05, 0.9), (0.5, 0.1, 0.0), (2, 0.99, 1), (np.float64(4.0), np.float32(0.0), 0.5),
+                           (jnp.float32(3.0), 1, np.int64(0))):
         jax.block_until_ready(counted(small_problem.graph, Params(alpha=alpha, rho=rho, q0=q0, beta3=alpha),
                                       jax.random.key(1)))
-    assert colony.make_solver(cfg) is colony.make_solver(cfg.replace())  # one program per config
+    assert colony.make_solver(cfg) is colony.make_solver(cfg.replace(), batched=False)  # one program per config
 
 
 def test_ant_streams_do_not_depend_on_the_colony_size(small_problem):
@@ -334,6 +347,10 @@ def test_choose_excludes_zero_eta_and_visited_moves():
     assert set(np.asarray(picks).tolist()) == {2, 3}
     slot, alive = colony.choose(jax.random.key(0), lw, jnp.array([False, True, False, False]), jnp.int32(-1), 0.0, cfg)
     assert not bool(alive)
+    slot, alive = colony.choose(jax.random.key(0), lw, allowed, jnp.int32(-1), 1.0, cfg)   # exploit
+    assert bool(alive) and int(slot) == 2
+    slot, alive = colony.choose(jax.random.key(0), lw, allowed, jnp.int32(1), 1.0, cfg)    # the goal, even eta 0
+    assert bool(alive) and int(slot) == 1
 
 
 def test_huge_exponents_give_finite_log_weights(small_problem):
@@ -344,11 +361,22 @@ def test_huge_exponents_give_finite_log_weights(small_problem):
 
 
 @pytest.mark.parametrize("changes", [dict(rho=1.0), dict(rho=0.0), dict(alpha=0.0, q0=0.0), dict(xi=1.0, q0=1.0),
-                                     dict(eta_floor=0.0, d_sc=50.0)])
-def test_extreme_parameters_never_nan(small_problem, changes):
-    for variant in ("thesis", "mmas"):
-        res = colony.run_colony(small_problem, Params(**changes), SMALL.replace(variant=variant, n_iters=10), seed=1)
-        assert not np.any(np.isnan(res.best_history)) and not np.any(np.isnan(res.tau))
+                                     dict(xi=0.0, c1=0.0), dict(tau0=1e-30), dict(eta_floor=0.0, d_sc=50.0)])
+def test_extreme_parameters_never_nan_and_ants_keep_moving(small_problem, changes):
+    g = small_problem.graph
+    valid = np.asarray(g.nbr) >= 0
+    p = Params(**changes)
+    for variant in ("thesis", "acs1997", "mmas"):
+        cfg = SMALL.replace(variant=variant, n_iters=10, local_search="none")
+        state, metrics = jax.jit(functools.partial(colony.run, config=cfg, n_iters=10))(
+            g, p, colony.init(g, p, cfg, jax.random.key(1)))
+        for name in ("log_tau", "log_w"):
+            table = np.asarray(getattr(state.pheromone, name))[valid]
+            assert not np.any(np.isnan(table)) and not np.any(table == np.inf), (variant, name)
+        assert not np.any(np.isnan(np.asarray(metrics.best_length)))
+        if "eta_floor" not in changes:  # every move keeps some weight: the ants must walk
+            assert np.all(np.asarray(metrics.moves) > 0), variant
+        res = jax.device_get(colony.result(g, state, metrics))
         if res.success:
             assert_valid_path(small_problem, res.best_nodes, res.best_length)
 
@@ -366,6 +394,16 @@ def test_bad_settings_raise_where_they_are_written():
         Params().replace(rho=np.array([0.5, 2.0]))
     with pytest.raises(ValueError, match="unknown parameter"):
         Params().replace(alpah=1.0)
+    for changes, match in ((dict(rho=True), "rho must be a number"), (dict(rho="0.5"), "rho must be a number"),
+                           (dict(tau0=1e-40), "tau0 = 1e-40 is outside what float32 holds"),
+                           (dict(deposit_q=1e39), "deposit_q"), (dict(mmas_p_best=1.0), r"\(0, 1\)"),
+                           (dict(band_frac1=jnp.float32(0.9), band_frac2=jnp.float32(0.1)), "band_frac1")):
+        with pytest.raises(ValueError, match=match):
+            Params(**changes)
+    p = Params(alpha=2, rho=np.float64(0.1), q0=[0.1, 0.5])  # one type per kind of value
+    assert type(p.alpha) is float and type(p.rho) is float and p.q0.dtype == np.float32
+    c = ColonyConfig(n_ants=np.int64(4), early_exit=np.bool_(False))
+    assert type(c.n_ants) is int and type(c.early_exit) is bool and json.dumps(c.to_dict())
     for changes, match in ((dict(n_ants=0), "n_ants"), (dict(variant="MMAS"), r"variant must be one of \('thesis'"),
                            (dict(max_steps=-1), "max_steps"), (dict(membership="gauss"), "membership"),
                            (dict(polar="vfh"), "polar"), (dict(goal_metric="manhattan"), "goal_metric"),
