@@ -23,7 +23,7 @@ import numpy as np
 from . import maps as maps_lib
 from . import problem
 from .controller import PursuitConfig, PursuitParams
-from .io import finite_or_none, versions, write_json_atomic
+from .io import finite_or_none, provenance, versions, write_json_atomic
 from .kinematics import DiffDrive
 from .planner import PlanResult
 from .rollout import rollout
@@ -111,6 +111,7 @@ class FollowResult:
                                                      "preset": self.plan.preset},
             "timing": dict(self.timing),
             "versions": versions(),
+            "provenance": provenance(),
         }
 
     def save_json(self, path: str) -> None:

@@ -5,6 +5,8 @@ file beside the target, fsyncs it and renames it into place.
 """
 from __future__ import annotations
 
+import datetime
+import functools
 import json
 import math
 import os
@@ -14,7 +16,7 @@ import tempfile
 import jax
 import numpy as np
 
-__all__ = ["versions", "write_json_atomic", "finite_or_none"]
+__all__ = ["versions", "provenance", "git_commit", "write_json_atomic", "finite_or_none"]
 
 
 def versions() -> dict:
@@ -31,6 +33,29 @@ def versions() -> dict:
     return {"fuzzy_acs_jax": pkg, "jax": jax.__version__, "jaxlib": jaxlib.__version__,
             "numpy": np.__version__, "python": platform.python_version(),
             "device": f"{dev.platform}:{getattr(dev, 'device_kind', '')}"}
+
+
+def git_commit() -> str | None:
+    """The project's git commit (with ``+dirty`` when the tree has changes), or None outside a
+    checkout (an installed wheel) or without git."""
+    import subprocess
+
+    here = os.path.dirname(os.path.abspath(__file__))
+    try:
+        run = functools.partial(subprocess.run, cwd=here, capture_output=True, text=True, timeout=5, check=True)
+        commit = run(["git", "rev-parse", "HEAD"]).stdout.strip()
+        dirty = bool(run(["git", "status", "--porcelain", "--untracked-files=no"]).stdout.strip())
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return commit + ("+dirty" if dirty else "") if commit else None
+
+
+def provenance() -> dict:
+    """Where and with what a result was made: versions, devices, platform, git commit, host, time."""
+    return {"versions": versions(), "platform": jax.default_backend(),
+            "devices": [f"{d.platform}:{getattr(d, 'device_kind', '')}" for d in jax.devices()],
+            "git_commit": git_commit(), "host": platform.node(),
+            "time": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")}
 
 
 def finite_or_none(x):

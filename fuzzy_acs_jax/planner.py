@@ -21,7 +21,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from . import maps as maps_lib
-from .io import finite_or_none, versions, write_json_atomic
+from .io import finite_or_none, provenance, versions, write_json_atomic
 from . import colony
 from .colony import ColonyResult, check_problem_fits, check_seed, make_solver
 from .optimum import OptimumResult, fewest_moves, optimal_path
@@ -106,6 +106,7 @@ class PlanResult:
             "problem": self.problem.summary(),
             "timing": dict(self.timing),
             "versions": versions(),
+            "provenance": provenance(),
         }
 
     def save_json(self, path: str) -> None:

@@ -31,8 +31,9 @@ def test_plan_api_and_json(tmp_path):
     res.save_json(str(out))
     data = json.loads(out.read_text())
     for key in ("success", "length", "waypoints", "cost_history", "optimal_length", "seed", "params", "config",
-                "timing", "versions"):
+                "timing", "versions", "provenance"):
         assert key in data
+    assert set(data["provenance"]) >= {"versions", "devices", "platform", "git_commit", "host", "time"}
     assert len(data["cost_history"]) == 10 and data["seed"] == 3
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".tmp")]
 
