@@ -238,8 +238,9 @@ def init(graph: MoveGraph, params: Params, config: ColonyConfig, key) -> ColonyS
 def step(graph: MoveGraph, params: Params, state: ColonyState, config: ColonyConfig):
     """One iteration: walk, local search, global update. Returns (ColonyState, IterationMetrics).
 
-    ``state.log_eta`` is the attractiveness of the params given to :func:`init`; a new beta or
-    membership setting needs a new init (alpha, rho, xi, q0, tau0, c1, c2, Q act at once).
+    ``state`` holds the attractiveness and the weights ``alpha log tau + log eta`` of the params
+    given to :func:`init`: a new alpha, beta or membership setting needs a new init; rho, xi, q0,
+    tau0 (the local update's target), c1, c2 and Q act from the next step on.
     """
     it_key = jax.random.fold_in(state.key, state.iteration)
     w = _walk(graph, params, state.pheromone, state.log_eta, it_key, config)
