@@ -11,6 +11,7 @@ The pipeline follows the data, one module per stage:
 * :mod:`~fuzzy_acs_jax.colony` - ``init`` / ``step`` / ``solve`` as one XLA program -> :class:`ColonyResult`
 * :mod:`~fuzzy_acs_jax.optimum` - the exact optimum on the same graph
 * :mod:`~fuzzy_acs_jax.sweep` - parameter grids x seeds in one call
+* :mod:`~fuzzy_acs_jax.buckets` - pad move graphs to a shared shape: many problems, one program
 * :mod:`~fuzzy_acs_jax.planner` - ``plan(...)`` -> :class:`PlanResult` (JSON, figures)
 * :mod:`~fuzzy_acs_jax.kinematics` - differential drive, exact arc / Euler
 * :mod:`~fuzzy_acs_jax.controller` - the pure pursuit law (MATLAB and geometric modes, regulation)

@@ -1,0 +1,79 @@
+"""Shape buckets: pad move graphs to a common shape and stack them, so one compiled colony runs
+many problems (a study over queries of similar size is a few XLA programs, not one per query).
+
+Padding is inert: padded nodes have no moves and are never reached, padded slots are infeasible
+(``nbr = -1``), and the stencil tables grow around their centre, so a colony on a padded graph
+returns the same paths, lengths and histories as on the original (tested bit for bit on CPU);
+only ``ColonyResult.tau`` gains padded rows and columns (zeros).
+"""
+from __future__ import annotations
+
+from typing import Sequence
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .problem import MoveGraph
+
+__all__ = ["graph_shape", "bucket_shape", "pad_graph", "stack_graphs"]
+
+
+def graph_shape(graph: MoveGraph) -> tuple[int, int, int, int]:
+    """(n_nodes, K slots, stencil slots, stencil half-width R) of a graph."""
+    return (graph.nbr.shape[0], graph.nbr.shape[1], graph.full_slot.shape[1] - 1,
+            (graph.off_index.shape[0] - 1) // 2)
+
+
+def _pow2(x: int) -> int:
+    return 1 << max(int(x) - 1, 0).bit_length()
+
+
+def bucket_shape(shapes: Sequence[tuple[int, int, int, int]]) -> tuple[int, int, int, int]:
+    """The smallest power-of-two (n_nodes, K) and the largest stencil that hold all ``shapes``."""
+    shapes = np.asarray(shapes)
+    return (_pow2(shapes[:, 0].max()), _pow2(shapes[:, 1].max()), int(shapes[:, 2].max()), int(shapes[:, 3].max()))
+
+
+def _pad(x, rows: int, cols: int | None, value):
+    widths = [(0, rows - x.shape[0])] + ([(0, cols - x.shape[1])] if cols is not None else [])
+    widths += [(0, 0)] * (x.ndim - len(widths))
+    return jnp.pad(x, widths, constant_values=value)
+
+
+def pad_graph(graph: MoveGraph, shape: tuple[int, int, int, int]) -> MoveGraph:
+    """The graph padded to ``shape`` = (n_nodes, K, stencil slots, stencil half-width).
+
+    Raises:
+      ValueError when the graph is larger than ``shape`` in any dimension.
+    """
+    have = graph_shape(graph)
+    if any(h > s for h, s in zip(have, shape)):
+        raise ValueError(f"graph of shape {have} does not fit the bucket {tuple(shape)} "
+                         "(n_nodes, slots, stencil slots, stencil half-width)")
+    n, k, n_off, half = shape
+    g = graph
+    # stencil slots: new ones go before the last column (the off-lattice goal slot)
+    full = g.full_slot
+    full = jnp.concatenate([_pad(full[:, :-1], n, n_off, -1), _pad(full[:, -1:], n, None, -1)], axis=1)
+    grow = half - have[3]
+    off_index = jnp.pad(g.off_index, grow, constant_values=-1)   # centred: the offset (0, 0) stays central
+    return MoveGraph(
+        xy=_pad(g.xy, n, None, 0.0), nbr=_pad(g.nbr, n, k, -1), step_len=_pad(g.step_len, n, k, 0.0),
+        clearance=_pad(g.clearance, n, k, 0.0), sector=_pad(g.sector, n, k, 0),
+        rays=_pad(g.rays, n, None, 0.0), goal_dist=_pad(g.goal_dist, n, None, 0.0),
+        goal_geo=_pad(g.goal_geo, n, None, 0.0), goal_slot=_pad(g.goal_slot, n, None, -1),
+        anchor=_pad(g.anchor, n, None, 0), full_slot=full, off_index=off_index,
+        start=g.start, goal=g.goal, radius=g.radius, robot_radius=g.robot_radius)
+
+
+def stack_graphs(graphs: Sequence[MoveGraph], shape: tuple[int, int, int, int] | None = None) -> MoveGraph:
+    """Pads every graph to one bucket (default :func:`bucket_shape` of them all) and stacks them:
+    every field gains a leading query axis Q, ready for ``jax.vmap`` over problems."""
+    if not graphs:
+        raise ValueError("stack_graphs needs at least one graph")
+    shape = bucket_shape([graph_shape(g) for g in graphs]) if shape is None else shape
+    rays = {g.rays.shape[1] for g in graphs}
+    if len(rays) > 1:
+        raise ValueError(f"graphs with different numbers of polar rays {sorted(rays)} cannot share a bucket")
+    return jax.tree.map(lambda *xs: jnp.stack(xs), *[pad_graph(g, shape) for g in graphs])
