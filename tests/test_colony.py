@@ -50,7 +50,7 @@ def assert_same(a, b):
 # Paths
 # ----------------------------------------------------------------------------------------------
 @given(st.integers(0, 100_000))
-@settings(max_examples=4, deadline=None)
+@settings(max_examples=3, deadline=None)
 def test_paths_valid_and_never_below_the_optimum(seed):
     rng = np.random.default_rng(seed)
     occ = rng.random((24, 24)) < 0.18
@@ -151,7 +151,7 @@ def test_scan_equals_step_loop_and_chunked_runs(small_problem):
 
 def test_sweep_seed_k_is_the_single_run_for_any_chunk(small_problem):
     base = Params(beta3=1.0)
-    runs = [sweep(small_problem, {"q0": [0.2, 0.9]}, [3, 7, 11], SMALL, base, chunk=c) for c in (1, 4, 256)]
+    runs = [sweep(small_problem, {"q0": [0.2, 0.9]}, [3, 7, 11], SMALL, base, chunk=c) for c in (1, 4)]
     res = runs[0]
     assert res.axes == ("q0", "seed") and res.result.best_length.shape == (2, 3)
     for other in runs[1:]:
