@@ -19,6 +19,10 @@ import numpy as np
 __all__ = ["versions", "provenance", "git_commit", "write_json_atomic", "finite_or_none"]
 
 
+def _device_name(dev) -> str:
+    return f"{dev.platform}:{getattr(dev, 'device_kind', '')}"
+
+
 def versions() -> dict:
     """Package versions, Python and the default device, for every result file and table."""
     from importlib.metadata import PackageNotFoundError, version
@@ -29,10 +33,8 @@ def versions() -> dict:
         pkg = version("fuzzy-acs-jax")
     except PackageNotFoundError:
         pkg = "unknown"
-    dev = jax.devices()[0]
     return {"fuzzy_acs_jax": pkg, "jax": jax.__version__, "jaxlib": jaxlib.__version__,
-            "numpy": np.__version__, "python": platform.python_version(),
-            "device": f"{dev.platform}:{getattr(dev, 'device_kind', '')}"}
+            "numpy": np.__version__, "python": platform.python_version(), "device": _device_name(jax.devices()[0])}
 
 
 def git_commit() -> str | None:
@@ -53,7 +55,7 @@ def git_commit() -> str | None:
 def provenance() -> dict:
     """Where and with what a result was made: versions, devices, platform, git commit, host, time."""
     return {"versions": versions(), "platform": jax.default_backend(),
-            "devices": [f"{d.platform}:{getattr(d, 'device_kind', '')}" for d in jax.devices()],
+            "devices": [_device_name(d) for d in jax.devices()],
             "git_commit": git_commit(), "host": platform.node(),
             "time": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")}
 

@@ -10,7 +10,6 @@ batch shapes on every backend).
 from __future__ import annotations
 
 import dataclasses
-import functools
 import itertools
 import math
 import sys

@@ -3,7 +3,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from fuzzy_acs_jax import buckets, colony, maps, presets, problem
+from fuzzy_acs_jax import buckets, colony, maps, problem
 from fuzzy_acs_jax.params import ColonyConfig, Params
 
 CFG = ColonyConfig(n_ants=5, n_iters=10, max_steps=14, local_search="drop_move", goal_metric="wavefront")

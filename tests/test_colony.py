@@ -36,11 +36,6 @@ def assert_valid_path(prob, nodes, length):
     assert total == pytest.approx(float(length), rel=1e-5)
 
 
-def types_ns(**kw):
-    import types
-    return types.SimpleNamespace(**kw)
-
-
 def assert_same(a, b):
     for name in a._fields:
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
@@ -141,10 +136,9 @@ def test_scan_equals_step_loop_and_chunked_runs(small_problem):
     for _ in range(3):
         state, m = run(g, p, state)
         rest.append(np.asarray(m.best_length))
-    rest = types_ns(best_length=np.concatenate(rest))
     assert int(state.iteration) == 18
     res = jax.device_get(colony.result(g, state))
-    np.testing.assert_array_equal(np.concatenate([hist, np.asarray(rest.best_length)]), whole.best_history)
+    np.testing.assert_array_equal(np.concatenate([hist, *rest]), whole.best_history)
     for name in ("best_nodes", "best_length", "tau"):
         np.testing.assert_array_equal(getattr(res, name), getattr(whole, name), err_msg=name)
 
