@@ -25,7 +25,7 @@ from .io import finite_or_none, provenance, versions, write_json_atomic
 from . import colony
 from .colony import ColonyResult, check_problem_fits, check_seed, make_solver
 from .optimum import OptimumResult, fewest_moves, optimal_path
-from .params import PARAM_RANGES, ColonyConfig, Params
+from .params import ColonyConfig, Params
 from .presets import get_preset
 from .problem import Problem, build_problem
 
@@ -256,15 +256,13 @@ def plan(
         goal = maps_lib.THESIS_GOAL if goal is None else goal
     if start is None or goal is None:
         raise ValueError("start and goal are required for a map other than the built-in one")
-    unknown = set(param_overrides) - set(PARAM_RANGES)
-    if unknown:
-        raise ValueError(f"unknown parameter(s) {sorted(unknown)}; choose from {sorted(PARAM_RANGES)}")
     values = {}
     for k, v in param_overrides.items():
         try:
             values[k] = float(v)
         except (TypeError, ValueError):
             raise ValueError(f"parameter {k} must be a number, got {v!r}") from None
+    Params().replace(**values)  # names and ranges, by Params' own checks, before the lattice is built
     if robot_radius is None:
         robot_radius = default_robot_radius(m)
     t1 = time.perf_counter()
