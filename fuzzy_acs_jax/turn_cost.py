@@ -1,0 +1,297 @@
+"""The turn-aware path cost and its exact optimum on the move graph (issue 8, thesis future work 5.2.1).
+
+A differential-drive robot pays for turning as well as for distance, so a path of ``m`` moves
+through nodes ``v_0 = start, ..., v_m = goal`` costs
+
+    cost = length + w_turn * turn + w_moves * m,    turn = sum_{k=1}^{m-1} |wrap(theta_k - theta_{k-1})|
+
+where ``theta_k = atan2(dy, dx)`` is the heading of move ``k`` in pixel coordinates (x = column,
+y = row, so angles turn clockwise on screen), ``wrap`` maps to ``[-pi, pi]``, angles are radians
+and ``w_turn`` is pixels per radian. The first move has no turn (there is no initial heading) and
+the arrival heading at the goal is free. The colony and the tests share this one definition:
+:func:`path_cost` (host, NumPy float64, any polyline) and :func:`path_cost_jnp` (traceable, float32,
+a -1 padded node path on a :class:`MoveGraph`, summed in path order like
+:func:`local_search.path_length`).
+
+The exact optimum, :func:`turn_optimum`. The cost of a move depends on the previous move, so the
+node graph is lifted to *edge states* ``(i, s)`` = "arrived at ``nbr[i, s]`` by move ``(i, s)``".
+A reverse min-plus (Bellman-Ford) relaxation computes ``D[i, s]``, the cheapest cost-to-go from
+that state::
+
+    D[i, s] = 0                                                       if nbr[i, s] == goal
+    D[i, s] = min_{s'} w_turn * |wrap(theta[j, s'] - theta[i, s])| + step_len[j, s'] + w_moves + D[j, s']
+              with j = nbr[i, s]                                      otherwise
+
+and the answer is ``min_s step_len[start, s] + w_moves + D[start, s]``. Each sweep is ``n x K x K``
+work; it runs over blocks of nodes (``lax.map``) so memory stays ``O(block x K x K)`` (about
+``_BLOCK_ELEMS`` floats per temporary), and sweeps repeat in a ``lax.while_loop`` until nothing
+changes (at most ``n x K + 1`` sweeps; in practice the hop count of the longest optimal lifted
+path). The path follows the argmins of one last sweep on the host, checked for cycles. With
+non-negative weights an optimal path never revisits a node (cutting a loop out never adds turn),
+so it is also a valid colony path.
+
+Size limit: work per sweep ``n x K x K`` above ``max_work`` (default :data:`DEFAULT_MAX_WORK`) is
+refused with a ValueError before anything compiles. The default admits the built-in map at the
+planner's defaults (spacing 10, radius 150: n = 384, K = 122, 5.7 M) and MovingAI 32 x 32 / 64 x 64
+maps at spacing 1-2 with radius 6-8 x spacing; on 2 CPU cores a sweep costs about 5 ns per unit of
+work (measured: README of issue 8 / the report), so the limit bounds one sweep to roughly a second.
+"""
+from __future__ import annotations
+
+import functools
+import math
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from . import local_search as ls
+from .problem import MoveGraph, Problem
+
+__all__ = ["PathCost", "TurnOptimumResult", "DEFAULT_MAX_WORK", "abs_turn", "path_cost", "path_cost_jnp",
+           "move_theta", "turn_optimum", "check_weights", "check_size"]
+
+DEFAULT_MAX_WORK = 200_000_000
+"""Largest n_nodes x K x K (work per relaxation sweep) :func:`turn_optimum` accepts by default."""
+
+_BLOCK_ELEMS = 1 << 20  # floats per [block, K, K] temporary of one sweep (4 MiB)
+_TWO_PI = 2.0 * math.pi
+
+
+class PathCost(NamedTuple):
+    """The turn-aware cost of one path and its parts.
+
+    Attributes:
+      cost: length + w_turn * turn + w_moves * n_moves (``inf`` for a path with an infeasible move).
+      length: pixels.
+      turn: total absolute heading change, radians (first move: none).
+      n_moves: number of moves m.
+    """
+
+    cost: float
+    length: float
+    turn: float
+    n_moves: int
+
+
+class TurnOptimumResult(NamedTuple):
+    """The exact turn-aware optimum on the move graph.
+
+    Attributes:
+      success: the goal is reachable.
+      cost: the optimal cost (``inf`` when unreachable, never NaN); the path's
+        :func:`path_cost_jnp` value (float32, path order), so a colony scoring the same path with
+        the same function gets the same bits.
+      length, turn: the optimal path's length (px) and total turn (radians); ``inf`` / 0 when unreachable.
+      n_moves: its number of moves (0 when unreachable).
+      nodes: int [n_moves + 1] node indices start..goal (empty when unreachable).
+      xy: float [n_moves + 1, 2] pixel coordinates (x, y).
+      rounds: relaxation sweeps until nothing changed.
+      relaxed_cost: the relaxation's own value at the start (float32, summed goal to start); equal
+        to ``cost`` up to float32 rounding.
+    """
+
+    success: bool
+    cost: float
+    length: float
+    turn: float
+    n_moves: int
+    nodes: np.ndarray
+    xy: np.ndarray
+    rounds: int = 0
+    relaxed_cost: float = math.inf
+
+
+def abs_turn(d):
+    """|wrap(d)| for a heading difference d in [-2 pi, 2 pi] (two atan2 angles): min(|d|, 2 pi - |d|).
+
+    Works on NumPy and JAX arrays alike (the one formula every turn in this module uses).
+    """
+    a = abs(d)
+    xp = jnp if isinstance(a, jax.Array) else np
+    return xp.minimum(a, _TWO_PI - a)
+
+
+def check_weights(w_turn, w_moves) -> tuple[float, float]:
+    """Both weights as floats; ValueError unless finite and >= 0 (negative weights admit negative cycles)."""
+    out = []
+    for name, w in (("w_turn", w_turn), ("w_moves", w_moves)):
+        try:
+            v = float(w)
+        except (TypeError, ValueError):
+            raise ValueError(f"{name} must be a number in [0, inf), got {w!r}") from None
+        if not (math.isfinite(v) and v >= 0.0) or isinstance(w, (bool, np.bool_)):
+            raise ValueError(f"{name} must be a number in [0, inf), got {w!r}")
+        out.append(v)
+    return out[0], out[1]
+
+
+def path_cost(xy, w_turn: float = 0.0, w_moves: float = 0.0) -> PathCost:
+    """The turn-aware cost of a polyline on the host (NumPy float64).
+
+    Args:
+      xy: float [m + 1, 2] waypoints (x, y) pixels, start first, goal last (no padding).
+      w_turn: pixels per radian of heading change, >= 0.
+      w_moves: pixels per move, >= 0.
+    Returns:
+      :class:`PathCost` (Python floats; a single point costs 0).
+    """
+    w_turn, w_moves = check_weights(w_turn, w_moves)
+    xy = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+    if len(xy) < 2:
+        return PathCost(0.0, 0.0, 0.0, 0)
+    vec = np.diff(xy, axis=0)
+    length = float(np.hypot(vec[:, 0], vec[:, 1]).sum())
+    theta = np.arctan2(vec[:, 1], vec[:, 0])
+    turn = float(abs_turn(np.diff(theta)).sum())
+    m = len(vec)
+    return PathCost(length + w_turn * turn + w_moves * m, length, turn, m)
+
+
+def move_theta(graph: MoveGraph):
+    """f32[n, K]: heading atan2(dy, dx) of every move (i, s), radians (padding: a finite dummy)."""
+    vec = graph.xy[jnp.maximum(graph.nbr, 0)] - graph.xy[:, None, :]
+    return jnp.arctan2(vec[..., 1], vec[..., 0])
+
+
+def path_cost_jnp(graph: MoveGraph, nodes, w_turn, w_moves, slots=None) -> PathCost:
+    """The turn-aware cost of a -1 padded node path on the move graph; traceable (jit / vmap).
+
+    Length is the step lengths summed in path order from 0 (bit for bit
+    :func:`local_search.path_length`); headings come from the node coordinates exactly as
+    :func:`move_theta` computes them; turn is summed in path order from 0; then
+    ``cost = (length + w_turn * turn) + w_moves * m``.
+
+    Args:
+      graph: the move graph.
+      nodes: i32[S + 1] node path start..goal, then -1 padding.
+      w_turn, w_moves: f32[] or floats (>= 0; not checked under tracing).
+      slots: optional i32[S] compact slot of each move (:func:`local_search.slots_of`), computed when None.
+    Returns:
+      :class:`PathCost` of f32[] / i32[] arrays; ``cost`` and ``length`` are ``inf`` when a move
+      between two valid nodes is not a feasible move of the graph.
+    """
+    nodes = jnp.asarray(nodes, jnp.int32)
+    if slots is None:
+        slots = ls.slots_of(graph, nodes)
+    a, b = nodes[:-1], nodes[1:]
+    is_move = (a >= 0) & (b >= 0)
+    bad = jnp.any(is_move & (slots < 0))
+    length = ls.path_length(graph.step_len, nodes, jnp.where(is_move, slots, -1))
+    vec = graph.xy[jnp.maximum(b, 0)] - graph.xy[jnp.maximum(a, 0)]
+    theta = jnp.arctan2(vec[:, 1], vec[:, 0])
+    both = is_move[1:] & is_move[:-1]
+    turns = jnp.where(both, abs_turn(theta[1:] - theta[:-1]), 0.0)
+    turn, _ = jax.lax.scan(lambda acc, x: (acc + x, None), jnp.float32(0.0), turns)
+    m = jnp.sum(is_move).astype(jnp.int32)
+    w_turn = jnp.asarray(w_turn, jnp.float32)
+    w_moves = jnp.asarray(w_moves, jnp.float32)
+    cost = (length + w_turn * turn) + w_moves * m.astype(jnp.float32)
+    inf = jnp.float32(jnp.inf)
+    return PathCost(jnp.where(bad, inf, cost), jnp.where(bad, inf, length), turn, m)
+
+
+def check_size(n: int, k: int, max_work: int | None = DEFAULT_MAX_WORK) -> int:
+    """n * K * K, or a ValueError naming n, K, the product and the limit when it exceeds max_work."""
+    work = int(n) * int(k) * int(k)
+    if max_work is not None and work > max_work:
+        raise ValueError(
+            f"turn_optimum: the lifted graph is too large: n_nodes {n} x K {k} x K {k} = {work} work per sweep "
+            f"exceeds max_work {int(max_work)} (raise max_work, or use a coarser spacing or a smaller radius)")
+    return work
+
+
+def _block_size(n: int, k: int) -> int:
+    return max(1, min(n, _BLOCK_ELEMS // max(1, k * k)))
+
+
+def _sweep_block(nbr_b, th_b, theta, c, w_turn):
+    """One block of edge states: the best next move's value and slot. [B, K] each."""
+    j = jnp.maximum(nbr_b, 0)
+    turn = abs_turn(theta[j] - th_b[..., None])  # [B, K, K]
+    cand = w_turn * turn + c[j]                   # inf on j's padding
+    return cand.min(axis=-1), cand.argmin(axis=-1).astype(jnp.int32)
+
+
+@functools.partial(jax.jit, static_argnames="block")
+def _relax(graph: MoveGraph, w_turn, w_moves, *, block: int):
+    """Converged D (f32[n, K]), the argmin successor slot per state (i32[n, K]) and the sweeps."""
+    n, k = graph.nbr.shape
+    n_blocks = -(-n // block)
+    pad = n_blocks * block - n
+    nbr, step = graph.nbr, graph.step_len
+    valid = nbr >= 0
+    at_goal = nbr == graph.goal
+    theta = move_theta(graph)
+    nbr_blocks = jnp.pad(nbr, ((0, pad), (0, 0)), constant_values=-1).reshape(n_blocks, block, k)
+    th_blocks = jnp.pad(theta, ((0, pad), (0, 0))).reshape(n_blocks, block, k)
+    inf = jnp.float32(jnp.inf)
+
+    def sweep(d):
+        c = jnp.where(valid, step + w_moves + d, inf)  # value of taking move (j, s') next
+        best, arg = jax.lax.map(lambda xs: _sweep_block(xs[0], xs[1], theta, c, w_turn), (nbr_blocks, th_blocks))
+        best = best.reshape(-1, k)[:n]
+        arg = arg.reshape(-1, k)[:n]
+        return jnp.where(at_goal, 0.0, jnp.where(valid, best, inf)), arg
+
+    def body(state):
+        d, _, rounds = state
+        new = jnp.minimum(d, sweep(d)[0])
+        return new, jnp.any(new < d), rounds + 1
+
+    d0 = jnp.where(at_goal, 0.0, inf).astype(jnp.float32)
+    d, _, rounds = jax.lax.while_loop(lambda s: s[1] & (s[2] <= n * k + 1), body, (d0, jnp.bool_(True), 0))
+    _, arg = sweep(d)
+    first = jnp.where(valid[graph.start], step[graph.start] + w_moves + d[graph.start], inf)
+    return d, arg, first, rounds
+
+
+def turn_optimum(problem: Problem | MoveGraph, w_turn: float = 0.0, w_moves: float = 0.0, *,
+                 max_work: int | None = DEFAULT_MAX_WORK) -> TurnOptimumResult:
+    """The exact optimum of the turn-aware cost on the move graph the colony uses.
+
+    Args:
+      problem: a :class:`Problem` or its :class:`MoveGraph`.
+      w_turn: pixels per radian of heading change, >= 0.
+      w_moves: pixels per move, >= 0.
+      max_work: refuse graphs whose n_nodes x K x K exceeds this (None = no limit); checked before
+        anything compiles. Weights are traced: new weights on the same graph do not recompile.
+    Returns:
+      :class:`TurnOptimumResult`. An unreachable goal is ``success=False``, cost ``inf``.
+    Raises:
+      ValueError: a weight negative or not finite, or the size limit.
+    """
+    graph = problem.graph if isinstance(problem, Problem) else problem
+    w_turn, w_moves = check_weights(w_turn, w_moves)
+    n, k = graph.nbr.shape
+    check_size(n, k, max_work)
+    d, arg, first, rounds = jax.device_get(
+        _relax(graph, jnp.float32(w_turn), jnp.float32(w_moves), block=_block_size(n, k)))
+    start, goal = int(graph.start), int(graph.goal)
+    s = int(np.argmin(first))
+    relaxed = float(first[s])
+    if not math.isfinite(relaxed):
+        return TurnOptimumResult(False, math.inf, math.inf, 0.0, 0, np.zeros(0, np.int64), np.zeros((0, 2)),
+                                 int(rounds), math.inf)
+    nbr = np.asarray(graph.nbr)
+    nodes, seen, i = [start], set(), start
+    while True:
+        if (i, s) in seen or len(nodes) > n * k or nbr[i, s] < 0:  # cannot happen on a converged relaxation
+            raise RuntimeError("turn_optimum: the argmin successors are inconsistent (a cycle or a padding slot)")
+        seen.add((i, s))
+        j = int(nbr[i, s])
+        nodes.append(j)
+        if j == goal:
+            break
+        i, s = j, int(arg[i, s])
+    nodes = np.asarray(nodes, np.int64)
+    padded = np.full(max(8, 1 << (len(nodes) - 1).bit_length()), -1, np.int32)  # few shapes, few compiles
+    padded[:len(nodes)] = nodes
+    pc = jax.device_get(_path_cost_jit(graph, jnp.asarray(padded), jnp.float32(w_turn), jnp.float32(w_moves)))
+    xy = np.asarray(graph.xy)[nodes]
+    return TurnOptimumResult(True, float(pc.cost), float(pc.length), float(pc.turn), int(pc.n_moves), nodes, xy,
+                             int(rounds), relaxed)
+
+
+_path_cost_jit = jax.jit(path_cost_jnp)

@@ -1,0 +1,131 @@
+"""The turn-aware cost (issue 8) and its exact optimum, against an independent oracle: scipy's
+Dijkstra on the explicitly built lifted graph (one state per feasible move, plus a source and a sink)."""
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from fuzzy_acs_jax import maps, optimum, problem
+from fuzzy_acs_jax import turn_cost as tc
+
+WEIGHTS = [(0.0, 0.0), (3.0, 0.0), (15.0, 2.0), (60.0, 0.5)]
+
+
+@pytest.fixture(scope="module")
+def random_problem():
+    """A 24 x 24 random map (25 % blocked), spacing 1, radius 3: many turns, a few hundred nodes."""
+    rng = np.random.default_rng(3)
+    occ = rng.random((24, 24)) < 0.25
+    occ[1, 1] = occ[22, 22] = False
+    return problem.build_problem(maps.from_array(occ, source="random24"), (1, 1), (22, 22),
+                                 spacing=1, radius=3, robot_radius=0)
+
+
+def lifted_oracle(prob, w_turn, w_moves):
+    """Float64 Dijkstra over edge states (i, s): source -> (start, s) costs the first move,
+    (i, s) -> (j, s') the turn at j plus the move (j, s'), (i, s) -> sink 1 when nbr[i, s] is the
+    goal (1, not 0: a sparse matrix drops nothing, but keep every edge weight positive)."""
+    g = prob.graph
+    nbr, ln, xy = np.asarray(g.nbr), np.asarray(g.step_len, np.float64), np.asarray(g.xy, np.float64)
+    n, k = nbr.shape
+    start, goal = int(g.start), int(g.goal)
+    vec = xy[np.maximum(nbr, 0)] - xy[:, None, :]
+    theta = np.arctan2(vec[..., 1], vec[..., 0])
+    src, sink = n * k, n * k + 1
+    rows, cols, vals = [], [], []
+    for i, s in zip(*np.nonzero(nbr >= 0)):
+        e, j = i * k + s, nbr[i, s]
+        if i == start:
+            rows.append(src), cols.append(e), vals.append(ln[i, s] + w_moves)
+        if j == goal:
+            rows.append(e), cols.append(sink), vals.append(1.0)
+            continue
+        for s2 in np.nonzero(nbr[j] >= 0)[0]:
+            d = abs(theta[j, s2] - theta[i, s])
+            turn = min(d, 2 * math.pi - d)
+            rows.append(e), cols.append(j * k + s2), vals.append(w_turn * turn + ln[j, s2] + w_moves)
+    mat = csr_matrix((vals, (rows, cols)), shape=(n * k + 2, n * k + 2))
+    return dijkstra(mat, indices=src)[sink] - 1.0
+
+
+def check_path(prob, res, w_turn, w_moves):
+    g = prob.graph
+    nbr = np.asarray(g.nbr)
+    assert res.nodes[0] == int(g.start) and res.nodes[-1] == int(g.goal)
+    assert len(set(res.nodes.tolist())) == len(res.nodes)  # a simple path
+    assert res.n_moves == len(res.nodes) - 1
+    for a, b in zip(res.nodes[:-1], res.nodes[1:]):
+        assert b in nbr[a]
+        assert problem.segment_feasible(prob.inflated, np.asarray(g.xy)[a].astype(int), np.asarray(g.xy)[b].astype(int))
+    host = tc.path_cost(res.xy, w_turn, w_moves)
+    assert host.cost == pytest.approx(res.cost, rel=1e-5)
+    assert host.length == pytest.approx(res.length, rel=1e-6)
+    assert host.turn == pytest.approx(res.turn, rel=1e-5, abs=1e-5)
+    assert host.n_moves == res.n_moves
+    # the traceable definition on a padded path gives the reported cost bit for bit
+    padded = jnp.asarray(np.r_[res.nodes, -np.ones(5, int)], jnp.int32)
+    dev = jax.jit(tc.path_cost_jnp)(g, padded, w_turn, w_moves)
+    assert float(dev.cost) == res.cost and int(dev.n_moves) == res.n_moves
+
+
+@pytest.mark.parametrize("which", ["small", "random"])
+def test_turn_optimum_equals_lifted_dijkstra(which, small_problem, random_problem):
+    prob = small_problem if which == "small" else random_problem
+    length_opt = optimum.optimal_path(prob)
+    for w_turn, w_moves in WEIGHTS:
+        res = tc.turn_optimum(prob, w_turn, w_moves)
+        assert res.success
+        want = lifted_oracle(prob, w_turn, w_moves)
+        assert res.cost == pytest.approx(want, rel=2e-6)
+        assert res.relaxed_cost == pytest.approx(want, rel=2e-6)
+        check_path(prob, res, w_turn, w_moves)
+        # (d) never worse than the length optimum scored by the same cost, never shorter than it
+        assert res.cost <= tc.path_cost(length_opt.waypoints, w_turn, w_moves).cost * (1 + 1e-6)
+        assert res.length >= length_opt.length * (1 - 1e-6)
+        if w_turn == w_moves == 0.0:  # (c)
+            assert res.cost == pytest.approx(length_opt.length, rel=1e-6)
+            assert res.length == pytest.approx(length_opt.length, rel=1e-6)
+
+
+def test_turn_weight_changes_the_path(random_problem):
+    """On a cluttered map a large enough turn weight buys fewer turns with extra length."""
+    base = tc.turn_optimum(random_problem, 0.0, 0.0)
+    heavy = tc.turn_optimum(random_problem, 60.0, 0.0)
+    assert heavy.turn < base.turn - 1e-3 and heavy.length > base.length + 1e-3
+
+
+def test_host_path_cost():
+    xy = np.array([[0, 0], [10, 0], [10, 10], [0, 10], [0, 0]], float)  # a square, clockwise on screen
+    pc = tc.path_cost(xy, w_turn=2.0, w_moves=1.0)
+    assert pc.length == pytest.approx(40) and pc.turn == pytest.approx(1.5 * math.pi) and pc.n_moves == 4
+    assert pc.cost == pytest.approx(40 + 3 * math.pi + 4)
+    # wrap: a heading change across +-pi counts its short way round
+    pc = tc.path_cost([[0, 0], [-10, 1], [-20, -1]], w_turn=1.0)
+    assert pc.turn == pytest.approx(math.atan2(1, 10) + math.atan2(2, 10))
+    assert tc.path_cost([[3, 4]]) == (0.0, 0.0, 0.0, 0)
+    with pytest.raises(ValueError, match=r"w_turn must be a number in \[0, inf\), got -1"):
+        tc.path_cost(xy, w_turn=-1)
+    with pytest.raises(ValueError, match="w_moves"):
+        tc.turn_optimum(None, 0.0, float("nan"))
+
+
+def test_size_limit_is_checked_before_compiling(small_problem, thesis_problem):
+    n, k = small_problem.graph.nbr.shape
+    with pytest.raises(ValueError, match=rf"n_nodes {n} x K {k} x K {k} = {n * k * k} .* exceeds max_work 1000"):
+        tc.turn_optimum(small_problem, 1.0, 0.0, max_work=1000)
+    # the default admits the built-in map at the planner's defaults (spacing 10, radius 150)
+    n, k = thesis_problem.graph.nbr.shape
+    assert tc.check_size(n, k) == n * k * k <= tc.DEFAULT_MAX_WORK
+
+
+def test_unreachable_goal_is_a_result():
+    occ = np.zeros((12, 12), bool)
+    occ[:, 6] = True
+    prob = problem.build_problem(maps.from_array(occ), (2, 2), (10, 10), spacing=1, radius=2, robot_radius=0)
+    res = tc.turn_optimum(prob, 5.0, 1.0)
+    assert not res.success and res.cost == math.inf and not math.isnan(res.cost)
+    assert len(res.nodes) == 0 and res.xy.shape == (0, 2) and res.n_moves == 0
