@@ -31,7 +31,12 @@ kept apart, so their exponents beta1, beta2, beta3 stay swept parameters. The co
   itself (``"graph"``: one reverse relaxation at build time, ``MoveGraph.goal_cost``). With
   ``"graph"``, the pure length cost and a greedy ant (q0 = 1, beta3 > 0, the other terms off)
   walks an optimal path (tested): the colony earns its keep on costs that are not sums of move
-  lengths.
+  lengths. Two forms (``ColonyConfig.goal_form``): ``"ratio"``, ``1 / (l_ij + h(j))`` above,
+  whose contrast between two moves shrinks with the distance left (on a 512 px map a 10 px
+  detour scores 0.98 of the best move far from the goal), and ``"excess"``,
+  ``exp(-(l_ij + h(j) - h(i)) / r)`` with r the reach radius: the move's detour over the
+  estimate (0 for every move on a shortest path when h is the exact cost-to-go), the reduced
+  cost of Johnson's reweighting / A*'s consistency slack, scored the same anywhere on the map.
 """
 from __future__ import annotations
 
@@ -41,7 +46,7 @@ import jax.numpy as jnp
 from .params import ColonyConfig, Params
 from .problem import MoveGraph
 
-__all__ = ["membership", "eta_fuzzy", "polar_density", "eta_polar", "goal_h", "eta_goal", "log_eta", "eta_power"]
+__all__ = ["membership", "eta_fuzzy", "polar_density", "eta_polar", "goal_h", "log_eta_goal", "eta_goal", "log_eta", "eta_power"]
 
 POD_KERNEL = (0.1667, 0.6667, 0.1667)  # thesis eq. (2.20)
 
@@ -101,12 +106,26 @@ def goal_h(graph: MoveGraph, metric: str):
     return getattr(graph, fields[metric])
 
 
-def eta_goal(graph: MoveGraph, metric: str = "euclidean"):
-    """f32[n, K]: ``h(start) / (l_ij + h(j))``, the length-aware goal term."""
+def log_eta_goal(graph: MoveGraph, metric: str = "euclidean", form: str = "ratio"):
+    """f32[n, K]: log of the goal term: ``log(h(start) / (l_ij + h(j)))`` (``form="ratio"``) or
+    ``-(l_ij + h(j) - h(i)) / radius`` (``"excess"``); -inf where h(j) is infinite (a wavefront
+    that cannot reach the goal from j)."""
     h = goal_h(graph, metric)
-    through = graph.step_len + h[jnp.maximum(graph.nbr, 0)]
-    scale = jnp.maximum(h[graph.start], 1.0)
-    return scale / jnp.maximum(through, 1e-6)
+    h_j = h[jnp.maximum(graph.nbr, 0)]
+    through = graph.step_len + h_j
+    if form == "ratio":
+        scale = jnp.maximum(h[graph.start], 1.0)
+        return jnp.log(jnp.maximum(scale / jnp.maximum(through, 1e-6), 0.0))  # as eta, then log: same bits as before
+    if form == "excess":
+        h_i = jnp.where(jnp.isfinite(h), h, 0.0)[:, None]
+        return jnp.where(jnp.isfinite(h_j), -(through - h_i) / jnp.maximum(graph.radius, 1e-6), -jnp.inf)
+    raise ValueError(f"goal_form must be one of ('ratio', 'excess'), got {form!r}")
+
+
+def eta_goal(graph: MoveGraph, metric: str = "euclidean", form: str = "ratio"):
+    """f32[n, K]: the goal term, ``h(start) / (l_ij + h(j))`` or ``exp(-(l_ij + h(j) - h(i)) / r)``
+    (see :func:`log_eta_goal`; the colony uses the log, so a large exponent cannot underflow)."""
+    return jnp.exp(log_eta_goal(graph, metric, form))
 
 
 def log_eta(graph: MoveGraph, params: Params, config: ColonyConfig):
@@ -117,12 +136,12 @@ def log_eta(graph: MoveGraph, params: Params, config: ColonyConfig):
     is 1 even for x = 0 (a zero exponent switches a term off); a zero term gives -inf (the move
     is never chosen). Padding slots are -inf.
     """
-    def log_pw(x, b):
-        return jnp.where(b == 0, 0.0, b * jnp.log(jnp.maximum(x, 0.0)))
+    def log_pw(log_x, b):
+        return jnp.where(b == 0, 0.0, b * log_x)
 
-    out = (log_pw(eta_fuzzy(graph, params, config.membership), params.beta1)
-           + log_pw(eta_polar(graph, params, config.polar), params.beta2)
-           + log_pw(eta_goal(graph, config.goal_metric), params.beta3))
+    out = (log_pw(jnp.log(jnp.maximum(eta_fuzzy(graph, params, config.membership), 0.0)), params.beta1)
+           + log_pw(jnp.log(jnp.maximum(eta_polar(graph, params, config.polar), 0.0)), params.beta2)
+           + log_pw(log_eta_goal(graph, config.goal_metric, config.goal_form), params.beta3))
     valid = graph.nbr >= 0
     out = jnp.where(valid, out, -jnp.inf)
     row_max = jnp.max(out, axis=1, keepdims=True)

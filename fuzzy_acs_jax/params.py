@@ -23,6 +23,7 @@ MEMBERSHIPS = ("linear", "sigmoid", "polar_mean")
 POLAR_MODES = ("band_pod", "band", "pod")
 LOCAL_SEARCH = ("none", "drop_move")
 GOAL_METRICS = ("euclidean", "wavefront", "graph")
+GOAL_FORMS = ("ratio", "excess")
 EVAPORATION = ("lazy", "eager")
 DEAD_ENDS = ("stop", "backtrack")
 #: default step budget of a backtracking walk, in multiples of max_steps (``walk_steps = 0``)
@@ -133,6 +134,11 @@ class ColonyConfig:
       polar: ``"band_pod"`` (band weight x (1 - POD)), ``"band"`` or ``"pod"``.
       goal_metric: h(j) of the goal term: ``"euclidean"``, ``"wavefront"`` or ``"graph"`` (the
         exact cost-to-go on the move graph; see attract.py).
+      goal_form: how the goal term turns h into an attractiveness (attract.py): ``"ratio"``
+        (``h(start) / (l_ij + h(j))``, A*-like) or ``"excess"`` (``exp(-(l_ij + h(j) - h(i)) /
+        radius)``, the move's detour over the estimate in units of the reach radius: it
+        discriminates as sharply far from the goal as near it, where the ratio form flattens out
+        on large maps).
       goal_when_visible: take the goal as soon as it is a feasible candidate (the thesis preset;
         NOTES.md section 3 "reaching the goal").
       local_search: ``"none"`` or ``"drop_move"`` (drop a waypoint when the shortcut is feasible,
@@ -171,6 +177,7 @@ class ColonyConfig:
     membership: str = "linear"
     polar: str = "band_pod"
     goal_metric: str = "euclidean"
+    goal_form: str = "ratio"
     goal_when_visible: bool = True
     local_search: str = "none"
     ls_passes: int = 2
@@ -189,7 +196,7 @@ class ColonyConfig:
             object.__setattr__(self, name, check_int(own, name, getattr(self, name), 1, hi))
         object.__setattr__(self, "walk_steps", check_int(own, "walk_steps", self.walk_steps, 0, 10 ** 7))
         for name, allowed in (("variant", VARIANTS), ("membership", MEMBERSHIPS), ("polar", POLAR_MODES),
-                              ("local_search", LOCAL_SEARCH), ("goal_metric", GOAL_METRICS),
+                              ("local_search", LOCAL_SEARCH), ("goal_metric", GOAL_METRICS), ("goal_form", GOAL_FORMS),
                               ("evaporation", EVAPORATION), ("dead_end", DEAD_ENDS)):
             check_choice(own, name, getattr(self, name), allowed)
         for name in ("goal_when_visible", "early_exit"):

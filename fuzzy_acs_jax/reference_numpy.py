@@ -54,7 +54,12 @@ def eta_numpy(g, p: dict, config: ColonyConfig) -> np.ndarray:
     polar = {"band": band, "pod": free, "band_pod": band * free}[config.polar]
     h = np.asarray({"euclidean": g.goal_dist, "wavefront": g.goal_geo, "graph": g.goal_cost}[config.goal_metric],
                    np.float64)
-    goal = max(h[int(g.start)], 1.0) / np.maximum(step + h[tgt], 1e-6)
+    if config.goal_form == "excess":
+        h_i = np.where(np.isfinite(h), h, 0.0)[:, None]
+        with np.errstate(invalid="ignore"):
+            goal = np.where(np.isfinite(h[tgt]), np.exp(-(step + h[tgt] - h_i) / max(float(g.radius), 1e-6)), 0.0)
+    else:
+        goal = max(h[int(g.start)], 1.0) / np.maximum(step + h[tgt], 1e-6)
 
     def pw(x, b):
         return np.ones_like(x) if b == 0 else x ** b
