@@ -30,11 +30,14 @@ path). The path follows the argmins of one last sweep on the host, checked for c
 non-negative weights an optimal path never revisits a node (cutting a loop out never adds turn),
 so it is also a valid colony path.
 
-Size limit: work per sweep ``n x K x K`` above ``max_work`` (default :data:`DEFAULT_MAX_WORK`) is
-refused with a ValueError before anything compiles. The default admits the built-in map at the
-planner's defaults (spacing 10, radius 150: n = 384, K = 122, 5.7 M) and MovingAI 32 x 32 / 64 x 64
-maps at spacing 1-2 with radius 6-8 x spacing; on 2 CPU cores a sweep costs about 5 ns per unit of
-work (measured: README of issue 8 / the report), so the limit bounds one sweep to roughly a second.
+Size limit: work per sweep ``n x K x K`` above ``max_work`` (default :data:`DEFAULT_MAX_WORK`, 30 M)
+is refused with a ValueError before anything compiles. A sweep costs about 5 ns per unit of work
+on 2 CPU cores and a solve takes 10-30 sweeps, so the default bounds a solve to a few seconds.
+Measured (2 shared CPU cores, after compiling; robot radius 0 on MovingAI maps): the built-in map
+at the planner's defaults (spacing 10, radius 150: n 384, K 122, 5.7 M) 0.2-0.3 s; room-32-32-4 at
+spacing 1, radius 8 (n 682, K 32, 0.7 M) 0.05 s; random-64-64-20 at spacing 2, radius 16 (n 841,
+K 46, 1.8 M) 0.17 s, at spacing 1, radius 6 (n 3270, K 86, 24 M) 1.6-3.7 s; at spacing 1,
+radius 8 (n 3270, K 114, 43 M) it takes 5-13 s and needs ``max_work`` raised.
 """
 from __future__ import annotations
 
@@ -52,7 +55,7 @@ from .problem import MoveGraph, Problem
 __all__ = ["PathCost", "TurnOptimumResult", "DEFAULT_MAX_WORK", "abs_turn", "path_cost", "path_cost_jnp",
            "move_theta", "turn_optimum", "check_weights", "check_size"]
 
-DEFAULT_MAX_WORK = 200_000_000
+DEFAULT_MAX_WORK = 30_000_000
 """Largest n_nodes x K x K (work per relaxation sweep) :func:`turn_optimum` accepts by default."""
 
 _BLOCK_ELEMS = 1 << 20  # floats per [block, K, K] temporary of one sweep (4 MiB)
