@@ -31,7 +31,7 @@ import jax.numpy as jnp
 import numpy as np
 
 __all__ = ["CONTACTS", "check_contact", "stencil_offsets", "segment_cells", "segment_corners", "segment_contacts",
-           "segment_feasible"]
+           "segment_feasible", "EXACT_SCALE", "segments_feasible"]
 
 #: The contact conventions of the collision rule, the default first (see the module docstring).
 CONTACTS = ("forbidden", "allowed")
@@ -170,6 +170,159 @@ def segment_feasible(inflated: np.ndarray, p, q, contact: str = "forbidden") -> 
     if blocked(cells + origin).any():
         return False
     return not bool(blocked(pairs + origin).all(axis=1).any())
+
+
+#: Off-lattice endpoints are exact on the grid of multiples of 1 / EXACT_SCALE px (see
+#: :func:`segments_feasible`). 64 = 2**6: such a coordinate is a float64 without rounding and its
+#: decimal expansion has at most 6 digits, so the JSON files (waypoints rounded to 6 decimals)
+#: hold it exactly.
+EXACT_SCALE = 64
+
+
+def _ragged(lo: np.ndarray, hi: np.ndarray):
+    """(owner, value): every integer in [lo[i], hi[i]] (none where hi < lo), flattened, i ascending."""
+    counts = np.maximum(hi - lo + 1, 0)
+    owner = np.repeat(np.arange(len(lo)), counts)
+    starts = np.cumsum(counts) - counts
+    value = np.arange(int(counts.sum()), dtype=np.int64) - np.repeat(starts - lo, counts)
+    return owner, value
+
+
+def segments_feasible(inflated: np.ndarray, p, q, contact: str = "forbidden", scale: int = EXACT_SCALE) -> np.ndarray:
+    """The collision rule for many segments with off-lattice endpoints, exact; vectorised.
+
+    The same rule as :func:`segment_feasible` (the module docstring: pixel (x, y) is the square
+    ``[x - 1/2, x + 1/2] x [y - 1/2, y + 1/2]``, outside the map is blocked), for endpoints on the
+    grid of multiples of ``1 / scale`` px instead of pixel centres. Every test is integer
+    arithmetic on the coordinates times ``scale``, so corners, edges and tangencies are decided
+    exactly. ``"forbidden"``: no pixel whose closed square the segment touches is blocked.
+    ``"allowed"`` (GPPC): the segment crosses no blocked square's open interior, passes through no
+    corner shared by two diagonally touching blocked squares (its endpoints included), and shares
+    no piece of positive length with an edge between two blocked squares. For integer endpoints
+    it equals :func:`segment_feasible` (tested, with a Fraction brute force for the rest).
+
+    Method: segments steeper than 45 degrees are transposed (the rule is symmetric in x and y),
+    so a segment meets at most three rows per pixel column; per column the y-range of the segment
+    (a rational with denominator |dx|) gives the rows by integer floor division; corners are the
+    grid-line crossings whose y is a half-integer; all segments go through one ragged gather.
+
+    Args:
+      inflated: bool [H, W], True = blocked.
+      p, q: float [n, 2] (x, y) endpoints (or one (x, y) each), multiples of ``1 / scale`` px.
+      contact: :data:`CONTACTS`.
+      scale: an even integer >= 2.
+    Returns:
+      bool [n], True = feasible (n = 1 when p and q are single (x, y) points).
+    Raises:
+      ValueError: an endpoint that is not finite or not on the ``1 / scale`` grid, or a bad contact.
+    """
+    check_contact(contact, "segments_feasible")
+    if scale < 2 or scale % 2:
+        raise ValueError(f"segments_feasible scale must be an even integer >= 2, got {scale!r}")
+    p = np.atleast_2d(np.asarray(p, dtype=np.float64))
+    q = np.atleast_2d(np.asarray(q, dtype=np.float64))
+    if p.shape != q.shape or p.shape[-1] != 2 or p.ndim != 2:
+        raise ValueError(f"segments_feasible p and q must both be [n, 2] (x, y), got shapes {p.shape} and {q.shape}")
+    scaled = np.concatenate([p, q]) * scale
+    bad = ~np.isfinite(scaled).all(axis=1) | (np.abs(scaled) > 2.0 ** 40).any(axis=1)
+    bad |= (np.rint(np.where(np.isfinite(scaled), scaled, 0)) != scaled).any(axis=1)
+    if bad.any():
+        i = int(np.nonzero(bad)[0][0])
+        pt = np.concatenate([p, q])[i]
+        raise ValueError(f"segments_feasible endpoint ({pt[0]!r}, {pt[1]!r}) px is not finite or not a multiple of "
+                         f"1/{scale} px (round it to that grid first)")
+    n = len(p)
+    if n == 0:
+        return np.zeros(0, dtype=bool)
+    h, w = inflated.shape
+    blocked_pad = ~_padded_free(inflated, 1)  # one blocked ring: indices clipped to [-1, W] stay blocked
+    S, H = np.int64(scale), np.int64(scale // 2)
+    P = np.rint(p * scale).astype(np.int64)
+    Q = np.rint(q * scale).astype(np.int64)
+    swap = np.abs(Q[:, 1] - P[:, 1]) > np.abs(Q[:, 0] - P[:, 0])  # steep: work in (y, x)
+    P = np.where(swap[:, None], P[:, ::-1], P)
+    Q = np.where(swap[:, None], Q[:, ::-1], Q)
+    flip = Q[:, 0] < P[:, 0]  # x ascending
+    P, Q = np.where(flip[:, None], Q, P), np.where(flip[:, None], P, Q)
+    X0, Y0, X1, Y1 = P[:, 0], P[:, 1], Q[:, 0], Q[:, 1]
+    DX, DY = X1 - X0, Y1 - Y0          # DX >= |DY| >= 0
+    D = np.maximum(DX, 1)              # y(X) = (Y0 D + (X - X0) DY) / D  (DX = 0: a point, DY = 0)
+
+    flat = blocked_pad.ravel()
+    wp = np.int64(w + 2)
+    # pixel (u, v) of a segment's own frame is flat index u * su + v * sv + wp + 1 of blocked_pad;
+    # endpoints within half a pixel of the map keep every touched pixel on the padded ring
+    su, sv = np.where(swap, wp, 1), np.where(swap, 1, wp)
+    inside = ((np.concatenate([p, q]) >= -0.5) & (np.concatenate([p, q]) <= np.array([w, h]) - 0.5)).all()
+
+    def is_blocked(owner, u, v):  # (u, v): pixel column and row in the segment's own frame
+        if inside:
+            return flat[u * su[owner] + v * sv[owner] + wp + 1]
+        sw = swap[owner]
+        x, y = np.where(sw, v, u), np.where(sw, u, v)
+        return blocked_pad[np.clip(y, -1, h) + 1, np.clip(x, -1, w) + 1]
+
+    base = Y0 * D - X0 * DY  # y(X) D = base + X DY
+
+    def numerators(owner, cx):  # y * D at the two ends of the segment's piece in column cx (closed clip)
+        dy = DY[owner]
+        na = base[owner] + np.maximum(X0[owner], S * cx - H) * dy
+        nb = base[owner] + np.minimum(X1[owner], S * cx + H) * dy
+        return np.minimum(na, nb), np.maximum(na, nb)
+
+    hit = np.zeros(n, dtype=bool)
+    if contact == "forbidden":
+        # closed squares: columns with S cx - H <= X1 and S cx + H >= X0; rows likewise in y
+        c_lo, c_hi = -((H - X0) // S), (X1 + H) // S
+    else:  # open squares: columns with S cx - H < X1 and S cx + H > X0 (a point: strictly inside the slab)
+        c_lo, c_hi = (X0 - H) // S + 1, -((-(X1 + H)) // S) - 1
+    # the columns in rounds of 4, 8, 16, ... from the X0 end; a segment found blocked is dropped
+    # (the same answer as one pass, much less work when most segments are blocked early)
+    nxt, width = c_lo.copy(), 4
+    while True:
+        sel = np.nonzero(~hit & (nxt <= c_hi))[0]
+        if len(sel) == 0:
+            break
+        end = np.minimum(nxt[sel] + width - 1, c_hi[sel])
+        oc, cx = _ragged(nxt[sel], end)
+        oc = sel[oc]
+        nxt[sel] = end + 1
+        width *= 2
+        nlo, nhi = numerators(oc, cx)
+        den = S * D[oc]
+        if contact == "forbidden":
+            rlo = -((H * D[oc] - nlo) // den)               # ceil((nlo - H D) / (S D))
+            rhi = (nhi + H * D[oc]) // den                  # floor((nhi + H D) / (S D))
+        else:
+            rlo = (nlo - H * D[oc]) // den + 1              # smallest cy with nlo < (S cy + H) D
+            rhi = -((-(nhi + H * D[oc])) // den) - 1        # largest cy with nhi > (S cy - H) D
+        k, cy = _ragged(rlo, rhi)
+        hit[oc[k][is_blocked(oc[k], cx[k], cy)]] = True
+    if contact == "forbidden":
+        return ~hit
+    # the remaining tests only for the segments still free: index into them
+    alive = np.nonzero(~hit)[0]
+    X0, Y0, X1, DX, DY, D, swap, su, sv = (v[alive] for v in (X0, Y0, X1, DX, DY, D, swap, su, sv))  # is_blocked sees these
+    hit_alive = np.zeros(len(alive), dtype=bool)
+    # corners on the closed segment: grid lines X = S a + H in [X0, X1] where y is a half-integer too
+    oa, a = _ragged(-((-(X0 - H)) // S), (X1 - H) // S)
+    num = Y0[oa] * D[oa] + (S * a + H - X0[oa]) * DY[oa] - H * D[oa]
+    on = num % (S * D[oa]) == 0
+    oa, a, b = oa[on], a[on], num[on] // (S * D[oa[on]])
+    squeeze = ((is_blocked(oa, a, b) & is_blocked(oa, a + 1, b + 1))
+               | (is_blocked(oa, a + 1, b) & is_blocked(oa, a, b + 1)))
+    hit_alive[oa[squeeze]] = True
+    # along a grid line y = S m + H (DY = 0): the edges it shares a piece of positive length with
+    line = (DY == 0) & ((Y0 - H) % S == 0) & (DX > 0)
+    if line.any():
+        sel = np.nonzero(line)[0]
+        oe, cx = _ragged((X0[sel] - H) // S + 1, -((-(X1[sel] + H)) // S) - 1)
+        oe = sel[oe]
+        m = (Y0[oe] - H) // S
+        shared = is_blocked(oe, cx, m) & is_blocked(oe, cx, m + 1)
+        hit_alive[oe[shared]] = True
+    hit[alive[hit_alive]] = True
+    return ~hit
 
 
 def _padded_free(inflated: np.ndarray, pad: int) -> np.ndarray:
