@@ -26,7 +26,8 @@ and the answer is ``min_s step_len[start, s] + w_moves + D[start, s]``. Each swe
 work; it runs over blocks of nodes (``lax.map``) so memory stays ``O(block x K x K)`` (about
 ``_BLOCK_ELEMS`` floats per temporary), and sweeps repeat in a ``lax.while_loop`` until nothing
 changes (at most ``n x K + 1`` sweeps; in practice the hop count of the longest optimal lifted
-path). The path follows the argmins of one last sweep on the host, checked for cycles. With
+path). The path follows the argmins of the converged ``D`` (recomputed on the host for the path's
+own states only), checked for cycles. With
 non-negative weights an optimal path never revisits a node (cutting a loop out never adds turn),
 so it is also a valid colony path.
 
@@ -196,7 +197,8 @@ def path_cost_jnp(graph: MoveGraph, nodes, w_turn, w_moves, slots=None) -> PathC
 
 
 def check_size(n: int, k: int, max_work: int | None = DEFAULT_MAX_WORK) -> int:
-    """n * K * K, or a ValueError naming n, K, the product and the limit when it exceeds max_work."""
+    """n * K * K (work per sweep), or a ValueError naming n, K, the product and the limit when it
+    exceeds max_work."""
     work = int(n) * int(k) * int(k)
     if max_work is not None and work > max_work:
         raise ValueError(
@@ -218,8 +220,8 @@ def _sweep_block(nbr_b, th_b, theta, c, w_turn):
 
 
 @functools.partial(jax.jit, static_argnames="block")
-def _relax(graph: MoveGraph, w_turn, w_moves, *, block: int):
-    """Converged D (f32[n, K]), the argmin successor slot per state (i32[n, K]) and the sweeps."""
+def _relax_dense(graph: MoveGraph, w_turn, w_moves, *, block: int):
+    """Converged D (f32[n, K]) by dense sweeps (n x K x K each, over node blocks) and the sweeps."""
     n, k = graph.nbr.shape
     n_blocks = -(-n // block)
     pad = n_blocks * block - n
@@ -233,21 +235,34 @@ def _relax(graph: MoveGraph, w_turn, w_moves, *, block: int):
 
     def sweep(d):
         c = jnp.where(valid, step + w_moves + d, inf)  # value of taking move (j, s') next
-        best, arg = jax.lax.map(lambda xs: _sweep_block(xs[0], xs[1], theta, c, w_turn), (nbr_blocks, th_blocks))
-        best = best.reshape(-1, k)[:n]
-        arg = arg.reshape(-1, k)[:n]
-        return jnp.where(at_goal, 0.0, jnp.where(valid, best, inf)), arg
+        best = jax.lax.map(lambda xs: _sweep_block(xs[0], xs[1], theta, c, w_turn), (nbr_blocks, th_blocks))
+        return jnp.where(at_goal, 0.0, jnp.where(valid, best.reshape(-1, k)[:n], inf))
+
+    return _iterate(graph, sweep, w_moves)
+
+
+def _sweep_block(nbr_b, th_b, theta, c, w_turn):
+    """One block of edge states: the best next move's value. [B, K]."""
+    j = jnp.maximum(nbr_b, 0)
+    turn = abs_turn(theta[j] - th_b[..., None])  # [B, K, K]
+    return (w_turn * turn + c[j]).min(axis=-1)   # inf on j's padding
+
+
+def _iterate(graph: MoveGraph, sweep, w_moves):
+    """Sweeps D <- min(D, sweep(D)) from D = 0 on moves into the goal until nothing changes."""
+    n, k = graph.nbr.shape
+    valid = graph.nbr >= 0
+    inf = jnp.float32(jnp.inf)
 
     def body(state):
         d, _, rounds = state
-        new = jnp.minimum(d, sweep(d)[0])
+        new = jnp.minimum(d, sweep(d))
         return new, jnp.any(new < d), rounds + 1
 
-    d0 = jnp.where(at_goal, 0.0, inf).astype(jnp.float32)
+    d0 = jnp.where(graph.nbr == graph.goal, 0.0, inf).astype(jnp.float32)
     d, _, rounds = jax.lax.while_loop(lambda s: s[1] & (s[2] <= n * k + 1), body, (d0, jnp.bool_(True), 0))
-    _, arg = sweep(d)
-    first = jnp.where(valid[graph.start], step[graph.start] + w_moves + d[graph.start], inf)
-    return d, arg, first, rounds
+    first = jnp.where(valid[graph.start], graph.step_len[graph.start] + w_moves + d[graph.start], inf)
+    return d, first, rounds
 
 
 def turn_optimum(problem: Problem | MoveGraph, w_turn: float = 0.0, w_moves: float = 0.0, *,
@@ -258,8 +273,9 @@ def turn_optimum(problem: Problem | MoveGraph, w_turn: float = 0.0, w_moves: flo
       problem: a :class:`Problem` or its :class:`MoveGraph`.
       w_turn: pixels per radian of heading change, >= 0.
       w_moves: pixels per move, >= 0.
-      max_work: refuse graphs whose n_nodes x K x K exceeds this (None = no limit); checked before
-        anything compiles. Weights are traced: new weights on the same graph do not recompile.
+      max_work: refuse graphs whose work per sweep n_nodes x K x K exceeds this (None = no limit);
+        checked before anything compiles. Weights are traced: new weights on the same graph do
+        not recompile.
     Returns:
       :class:`TurnOptimumResult`. An unreachable goal is ``success=False``, cost ``inf``.
     Raises:
@@ -269,17 +285,18 @@ def turn_optimum(problem: Problem | MoveGraph, w_turn: float = 0.0, w_moves: flo
     w_turn, w_moves = check_weights(w_turn, w_moves)
     n, k = graph.nbr.shape
     check_size(n, k, max_work)
-    d, arg, first, rounds = jax.device_get(
-        _relax(graph, jnp.float32(w_turn), jnp.float32(w_moves), block=_block_size(n, k)))
+    d, first, rounds = jax.device_get(
+        _relax_dense(graph, jnp.float32(w_turn), jnp.float32(w_moves), block=_block_size(n, k)))
     start, goal = int(graph.start), int(graph.goal)
     s = int(np.argmin(first))
     relaxed = float(first[s])
     if not math.isfinite(relaxed):
         return TurnOptimumResult(False, math.inf, math.inf, 0.0, 0, np.zeros(0, np.int64), np.zeros((0, 2)),
                                  int(rounds), math.inf)
-    nbr = np.asarray(graph.nbr)
+    nbr, theta = np.asarray(graph.nbr), np.asarray(move_theta(graph))
+    c = np.where(nbr >= 0, np.asarray(graph.step_len) + np.float32(w_moves) + d, np.float32(np.inf))
     nodes, seen, i = [start], set(), start
-    while True:
+    while True:  # follow the argmins of the converged D
         if (i, s) in seen or len(nodes) > n * k or nbr[i, s] < 0:  # cannot happen on a converged relaxation
             raise RuntimeError("turn_optimum: the argmin successors are inconsistent (a cycle or a padding slot)")
         seen.add((i, s))
@@ -287,9 +304,10 @@ def turn_optimum(problem: Problem | MoveGraph, w_turn: float = 0.0, w_moves: flo
         nodes.append(j)
         if j == goal:
             break
-        i, s = j, int(arg[i, s])
+        cand = np.float32(w_turn) * abs_turn(theta[j] - theta[i, s]) + c[j]
+        i, s = j, int(np.argmin(cand))
     nodes = np.asarray(nodes, np.int64)
-    padded = np.full(max(8, 1 << (len(nodes) - 1).bit_length()), -1, np.int32)  # few shapes, few compiles
+    padded = np.full(max(64, 1 << (len(nodes) - 1).bit_length()), -1, np.int32)  # few shapes, few compiles
     padded[:len(nodes)] = nodes
     pc = jax.device_get(_path_cost_jit(graph, jnp.asarray(padded), jnp.float32(w_turn), jnp.float32(w_moves)))
     xy = np.asarray(graph.xy)[nodes]

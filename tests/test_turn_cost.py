@@ -12,6 +12,7 @@ from scipy.sparse.csgraph import dijkstra
 from fuzzy_acs_jax import maps, optimum, problem
 from fuzzy_acs_jax import turn_cost as tc
 
+_path_cost = jax.jit(tc.path_cost_jnp)
 WEIGHTS = [(0.0, 0.0), (3.0, 0.0), (15.0, 2.0), (60.0, 0.5)]
 
 
@@ -36,18 +37,21 @@ def lifted_oracle(prob, w_turn, w_moves):
     vec = xy[np.maximum(nbr, 0)] - xy[:, None, :]
     theta = np.arctan2(vec[..., 1], vec[..., 0])
     src, sink = n * k, n * k + 1
+    i, s = np.nonzero(nbr >= 0)
+    j = nbr[i, s]
+    e = i * k + s
     rows, cols, vals = [], [], []
-    for i, s in zip(*np.nonzero(nbr >= 0)):
-        e, j = i * k + s, nbr[i, s]
-        if i == start:
-            rows.append(src), cols.append(e), vals.append(ln[i, s] + w_moves)
-        if j == goal:
-            rows.append(e), cols.append(sink), vals.append(1.0)
-            continue
-        for s2 in np.nonzero(nbr[j] >= 0)[0]:
-            d = abs(theta[j, s2] - theta[i, s])
-            turn = min(d, 2 * math.pi - d)
-            rows.append(e), cols.append(j * k + s2), vals.append(w_turn * turn + ln[j, s2] + w_moves)
+    first = i == start
+    rows.append(np.full(first.sum(), src)), cols.append(e[first]), vals.append(ln[i, s][first] + w_moves)
+    end = j == goal
+    rows.append(e[end]), cols.append(np.full(end.sum(), sink)), vals.append(np.ones(end.sum()))
+    i, s, j, e = i[~end], s[~end], j[~end], e[~end]  # every other state: each next move of its node
+    ok = nbr[j] >= 0                                    # [E, K]
+    d = np.abs(theta[j] - theta[i, s][:, None])
+    cost = w_turn * np.minimum(d, 2 * math.pi - d) + ln[j] + w_moves
+    ee, s2 = np.nonzero(ok)
+    rows.append(e[ee]), cols.append(j[ee] * k + s2), vals.append(cost[ee, s2])
+    rows, cols, vals = (np.concatenate(x) for x in (rows, cols, vals))
     mat = csr_matrix((vals, (rows, cols)), shape=(n * k + 2, n * k + 2))
     return dijkstra(mat, indices=src)[sink] - 1.0
 
@@ -67,8 +71,8 @@ def check_path(prob, res, w_turn, w_moves):
     assert host.turn == pytest.approx(res.turn, rel=1e-5, abs=1e-5)
     assert host.n_moves == res.n_moves
     # the traceable definition on a padded path gives the reported cost bit for bit
-    padded = jnp.asarray(np.r_[res.nodes, -np.ones(5, int)], jnp.int32)
-    dev = jax.jit(tc.path_cost_jnp)(g, padded, w_turn, w_moves)
+    padded = jnp.asarray(np.r_[res.nodes, -np.ones(64 - len(res.nodes), int)], jnp.int32)  # one shape
+    dev = _path_cost(g, padded, w_turn, w_moves)
     assert float(dev.cost) == res.cost and int(dev.n_moves) == res.n_moves
 
 
@@ -113,13 +117,15 @@ def test_host_path_cost():
         tc.turn_optimum(None, 0.0, float("nan"))
 
 
-def test_size_limit_is_checked_before_compiling(small_problem, thesis_problem):
+def test_size_limit_is_checked_before_compiling(small_problem):
     n, k = small_problem.graph.nbr.shape
     with pytest.raises(ValueError, match=rf"n_nodes {n} x K {k} x K {k} = {n * k * k} .* exceeds max_work 1000"):
         tc.turn_optimum(small_problem, 1.0, 0.0, max_work=1000)
-    # the default admits the built-in map at the planner's defaults (spacing 10, radius 150)
-    n, k = thesis_problem.graph.nbr.shape
-    assert tc.check_size(n, k) == n * k * k <= tc.DEFAULT_MAX_WORK
+    # the default admits the built-in map at the planner's defaults (spacing 10, radius 150:
+    # n 384, K 122; test_optimum's thesis_problem), refuses a 64 x 64 map at spacing 1, radius 8
+    assert tc.check_size(384, 122) == 384 * 122 * 122
+    with pytest.raises(ValueError, match=f"exceeds max_work {tc.DEFAULT_MAX_WORK}"):
+        tc.check_size(3270, 114)
 
 
 def test_unreachable_goal_is_a_result():
