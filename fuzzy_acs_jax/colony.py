@@ -9,7 +9,9 @@ search, then the variant's global update (:mod:`fuzzy_acs_jax.updates`). An ant 
 goal, at a dead end, or after ``max_steps`` moves; one that did not reach the goal costs +inf
 (the thesis's "very large cost"). With ``goal_when_visible`` an ant takes the goal as soon as it
 is a feasible candidate (NOTES.md section 3). With ``dead_end="backtrack"`` an ant at a dead end
-steps back instead (a depth-first search with dead-end marking, :func:`_walk_backtrack`).
+steps back instead (a depth-first search with dead-end marking, :func:`_walk_backtrack`). With
+``cost="turn"`` the colony optimises the turn-aware cost of the thesis's future work 5.2.1
+(:mod:`turn_cost`): each ant knows its incoming heading (:func:`_turn_penalty`).
 
 >>> state = colony.init(graph, params, config, jax.random.key(0))
 >>> for _ in range(10):
@@ -31,6 +33,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from . import attract, local_search as ls, updates
+from .turn_cost import abs_turn, path_cost_jnp
 from .params import ColonyConfig, Params
 from .problem import MoveGraph, Problem
 from .updates import BestPath, Pheromone
@@ -66,7 +69,9 @@ class ColonyResult(NamedTuple):
     Attributes:
       best_nodes: i32[S + 1] best path, start first, -1 padded.
       best_xy: f32[S + 1, 2] its pixel coordinates (x, y), -1 padded.
-      best_length: f32[] pixels; +inf when no ant reached the goal.
+      best_length: f32[] the best path's cost: pixels, or under ``config.cost == "turn"`` the
+        turn-aware cost (:func:`turn_cost.path_cost` gives its length and turn); +inf when no ant
+        reached the goal.
       success: bool[].
       n_moves: i32[] moves of the best path.
       best_history: f32[I] best-so-far cost after each iteration (+inf before the first success).
@@ -185,6 +190,19 @@ def _local_step(ph: Pheromone, cur, slot, moving, params: Params, log_eta, confi
                                 params, log_eta)
 
 
+def _turn_penalty(graph: MoveGraph, params: Params, config: ColonyConfig, cur, prev, nbr_rows):
+    """f32[A, K]: what the turn-aware cost adds to each candidate's log weight (``cost="turn"``),
+    ``-beta3 w_turn |dtheta| / r``; 0 for the first move (no heading yet: ``prev`` = -1) and under
+    ``cost="length"`` (then a Python 0, so that program is unchanged)."""
+    if config.cost != "turn":
+        return 0.0
+    d_in = graph.xy[cur] - graph.xy[jnp.maximum(prev, 0)]                        # [A, 2]
+    d_out = graph.xy[jnp.maximum(nbr_rows, 0)] - graph.xy[cur][:, None, :]      # [A, K, 2]
+    dtheta = jnp.arctan2(d_out[..., 1], d_out[..., 0]) - jnp.arctan2(d_in[:, 1], d_in[:, 0])[:, None]
+    scale = params.beta3 * params.w_turn / jnp.maximum(graph.radius, 1e-6)
+    return jnp.where((prev >= 0)[:, None], -scale * abs_turn(dtheta), 0.0)
+
+
 def _walk(graph: MoveGraph, params: Params, ph: Pheromone, log_eta, it_key, config: ColonyConfig):
     """All ants of one iteration in lockstep, with the local update per step. Returns a _Walk."""
     n = graph.n_nodes
@@ -203,8 +221,10 @@ def _walk(graph: MoveGraph, params: Params, ph: Pheromone, log_eta, it_key, conf
         keys = jax.vmap(jax.random.fold_in, in_axes=(0, None))(ant_keys, c.t)
         nbr_rows = graph.nbr[c.cur]                                           # [A, K]
         allowed = (nbr_rows >= 0) & ~jnp.take_along_axis(c.visited, jnp.maximum(nbr_rows, 0), axis=1)
+        prev = jnp.where(c.t > 0, c.nodes[:, jnp.maximum(c.t - 1, 0)], -1)
+        log_w = c.pheromone.log_w[c.cur] + _turn_penalty(graph, params, config, c.cur, prev, nbr_rows)
         slot, alive = jax.vmap(choose, in_axes=(0, 0, 0, 0, None, None))(
-            keys, c.pheromone.log_w[c.cur], allowed, graph.goal_slot[c.cur], params.q0, config)
+            keys, log_w, allowed, graph.goal_slot[c.cur], params.q0, config)
         moving = ~c.done & alive
         nxt = jnp.take_along_axis(nbr_rows, slot[:, None], axis=1)[:, 0]
         reached = moving & (nxt == goal)
@@ -263,8 +283,10 @@ def _walk_backtrack(graph: MoveGraph, params: Params, log_eta, config: ColonyCon
         allowed = (nbr_rows >= 0) & ~jnp.take_along_axis(c.visited, jnp.maximum(nbr_rows, 0), axis=1)
         last = c.depth >= s_n - 1                                             # one move left: the goal only
         allowed = allowed & (~last[:, None] | (nbr_rows == goal))
+        prev = jnp.where(c.depth > 0, c.nodes[ar, jnp.maximum(c.depth - 1, 0)], -1)
+        log_w = c.pheromone.log_w[c.cur] + _turn_penalty(graph, params, config, c.cur, prev, nbr_rows)
         slot, alive = jax.vmap(choose, in_axes=(0, 0, 0, 0, None, None))(
-            keys, c.pheromone.log_w[c.cur], allowed, graph.goal_slot[c.cur], params.q0, config)
+            keys, log_w, allowed, graph.goal_slot[c.cur], params.q0, config)
         active = ~c.done
         fwd = active & alive
         stuck = active & ~alive
@@ -331,9 +353,11 @@ def step(graph: MoveGraph, params: Params, state: ColonyState, config: ColonyCon
     w = _walk(graph, params, state.pheromone, state.log_eta, it_key, config)
     nodes, slots, length = w.nodes, w.slots, w.length
     if config.local_search != "none":
-        nodes = jax.vmap(lambda p, o: ls.local_search(graph, p, o, config))(nodes, w.ok)
+        nodes = jax.vmap(lambda p, o: ls.local_search(graph, p, o, config, params.w_turn))(nodes, w.ok)
         slots = jax.vmap(lambda p: ls.slots_of(graph, p))(nodes)
         length = jax.vmap(lambda p, s: ls.path_length(graph.step_len, p, s))(nodes, slots)
+    if config.cost == "turn":  # the same definition as turn_cost.path_cost and turn_optimum
+        length = jax.vmap(lambda p, s: path_cost_jnp(graph, p, params.w_turn, params.w_moves, s).cost)(nodes, slots)
     cost = jnp.where(w.ok, length, jnp.inf)                       # [A]
     i = jnp.argmin(cost)
     ib = BestPath(nodes[i], slots[i], cost[i])

@@ -4,6 +4,12 @@ ACS is paired with a local search in its paper (2-opt / 3-opt for the TSP, Dorig
 1997); on a waypoint path the analogue is ``drop_move``: drop a waypoint when the kept path can
 jump past it with one feasible move, then move each interior waypoint to the best of its 8
 lattice neighbours when that is shorter. Not in the thesis (its preset has none).
+
+Under the turn-aware cost (``ColonyConfig(cost="turn")``, :mod:`turn_cost`) the move pass compares
+the window's length plus ``w_turn`` x its three heading changes (before, at and after the moved
+waypoint); the drop pass needs no change: replacing a -> b -> c by a -> c shortens the path, saves a
+move, and never adds turn (the heading of a -> c lies between those of a -> b and b -> c, so by the
+triangle inequality the turns at a and c grow by at most the turn at b that disappears).
 """
 from __future__ import annotations
 
@@ -64,9 +70,25 @@ def drop_pass(graph: MoveGraph, nodes):
     return out
 
 
-def move_pass(graph: MoveGraph, nodes):
-    """Moves each interior waypoint to the best of its 8 lattice neighbours when that is shorter
-    and the neighbour is not on the path already. i32[S + 1]."""
+def _heading(graph: MoveGraph, a, b):
+    d = graph.xy[jnp.maximum(b, 0)] - graph.xy[jnp.maximum(a, 0)]
+    return jnp.arctan2(d[..., 1], d[..., 0])
+
+
+def _turn(graph: MoveGraph, x, y, z):
+    """|heading change| at y on x -> y -> z (radians; 0 when x or z is -1), as turn_cost counts it."""
+    from .turn_cost import abs_turn  # turn_cost builds on this module
+
+    t = abs_turn(_heading(graph, y, z) - _heading(graph, x, y))
+    return jnp.where((x >= 0) & (z >= 0), t, 0.0)
+
+
+def move_pass(graph: MoveGraph, nodes, w_turn=None):
+    """Moves each interior waypoint to the best of its 8 lattice neighbours when that is cheaper
+    and the neighbour is not on the path already. i32[S + 1].
+
+    ``w_turn`` (f32[], or None for the pure length): the window's cost adds ``w_turn`` x the
+    heading changes at the waypoint before, the waypoint and the one after."""
     s1 = nodes.shape[0]
     m = jnp.sum(nodes >= 0) - 1
     half = (graph.off_index.shape[0] - 1) // 2
@@ -81,6 +103,14 @@ def move_pass(graph: MoveGraph, nodes):
         q = jnp.where(slots >= 0, graph.nbr[jnp.maximum(c, 0), jnp.maximum(slots, 0)], -1)  # [8]
         in_path = jnp.any(q[:, None] == out[None, :], axis=1)
         new = jax.vmap(lambda qq: _move_len(graph, a, qq) + _move_len(graph, qq, b))(jnp.maximum(q, 0))
+        if w_turn is not None:
+            p = jnp.where(i >= 2, out[jnp.maximum(i - 2, 0)], -1)
+            r = jnp.where(i + 2 <= m, out[jnp.minimum(i + 2, s1 - 1)], -1)
+
+            def turns(cc):
+                return _turn(graph, p, a, cc) + _turn(graph, a, cc, b) + _turn(graph, cc, b, r)
+            cur = cur + w_turn * turns(c)
+            new = new + w_turn * jax.vmap(turns)(jnp.maximum(q, 0))
         new = jnp.where((q >= 0) & ~in_path & (q != graph.goal), new, jnp.inf)
         best = jnp.argmin(new)
         better = interior & (new[best] < cur)
@@ -89,11 +119,13 @@ def move_pass(graph: MoveGraph, nodes):
     return jax.lax.fori_loop(1, s1 - 1, body, nodes)
 
 
-def local_search(graph: MoveGraph, nodes, ok, config: ColonyConfig):
-    """Improves one successful ant's path (i32[S + 1]); failed paths are returned unchanged."""
+def local_search(graph: MoveGraph, nodes, ok, config: ColonyConfig, w_turn=None):
+    """Improves one successful ant's path (i32[S + 1]); failed paths are returned unchanged.
+    ``w_turn``: f32[] under ``config.cost == "turn"`` (see :func:`move_pass`), else unused."""
     if config.local_search == "none":
         return nodes
+    w = w_turn if config.cost == "turn" else None
     new = nodes
     for _ in range(config.ls_passes):
-        new = move_pass(graph, drop_pass(graph, new))
+        new = move_pass(graph, drop_pass(graph, new), w)
     return jnp.where(ok, new, nodes)

@@ -16,7 +16,7 @@ import numpy as np
 from .validation import check_bool, check_choice, check_int, check_range, float_leaf, pytree_dataclass
 
 __all__ = ["Params", "ColonyConfig", "VARIANTS", "MEMBERSHIPS", "POLAR_MODES", "LOCAL_SEARCH", "GOAL_METRICS",
-           "EVAPORATION", "DEAD_ENDS", "BACKTRACK_BUDGET", "PARAM_RANGES"]
+           "GOAL_FORMS", "EVAPORATION", "DEAD_ENDS", "COSTS", "BACKTRACK_BUDGET", "PARAM_RANGES"]
 
 VARIANTS = ("thesis", "acs1997", "mmas")
 MEMBERSHIPS = ("linear", "sigmoid", "polar_mean")
@@ -26,6 +26,7 @@ GOAL_METRICS = ("euclidean", "wavefront", "graph")
 GOAL_FORMS = ("ratio", "excess")
 EVAPORATION = ("lazy", "eager")
 DEAD_ENDS = ("stop", "backtrack")
+COSTS = ("length", "turn")
 #: default step budget of a backtracking walk, in multiples of max_steps (``walk_steps = 0``)
 BACKTRACK_BUDGET = 4
 
@@ -38,6 +39,7 @@ PARAM_RANGES = {
     "d_sa": (0.0, None, True), "eta_floor": (0.0, 1.0, False), "d_th": (0.0, None, True),
     "band_frac1": (0.0, 1.0, False), "band_frac2": (0.0, 1.0, False), "w1": (0.0, None, False),
     "w2": (0.0, None, False), "w3": (0.0, None, False), "mmas_p_best": (0.0, 1.0, True),
+    "w_turn": (0.0, None, False), "w_moves": (0.0, None, False),
 }
 _HI_OPEN = {"mmas_p_best"}  # p_best = 1 would make tau_min 0: the open interval (0, 1)
 
@@ -65,6 +67,9 @@ class Params:
         (thesis Table 4-1: 50 and 100 of 150 px, i.e. 1/3 and 2/3).
       w1, w2, w3: the band weights (thesis: 1, 2, 3).
       mmas_p_best: MAX-MIN AS p_best in (0, 1) (Stuetzle & Hoos 2000: 0.05).
+      w_turn: pixels per radian of heading change in the turn-aware cost (>= 0; thesis section
+        5.2.1 future work, :mod:`fuzzy_acs_jax.turn_cost`). Used only with ``ColonyConfig(cost="turn")``.
+      w_moves: pixels per move in the turn-aware cost (>= 0). Used only with ``cost="turn"``.
 
     Scalars are stored as Python floats and sweep arrays as float32 (one program for 2, 2.0 and
     ``np.float64(2.0)``); every value must be finite in float32, and those that must be > 0 at
@@ -95,6 +100,8 @@ class Params:
     w2: float = 2.0
     w3: float = 3.0
     mmas_p_best: float = 0.05
+    w_turn: float = 0.0
+    w_moves: float = 0.0
 
     def __post_init__(self):
         for name, (lo, hi, lo_open) in PARAM_RANGES.items():
@@ -159,6 +166,14 @@ class ColonyConfig:
         path, popping the last waypoint and its length; the dead end stays visited, so it is
         never entered again: a randomised depth-first search, see colony.py and docs/DESIGN.md
         "Dead ends").
+      cost: what a path costs, the colony's objective: ``"length"`` (pixels; the thesis) or
+        ``"turn"``, the turn-aware cost of the thesis's future work 5.2.1, ``length + w_turn x
+        (sum of absolute heading changes, radians) + w_moves x moves`` (:mod:`turn_cost`; weights
+        from Params). Under ``"turn"`` the ants know their incoming heading: a candidate's goal
+        term gains the turn it costs, ``exp(-w_turn |dtheta| / r)`` with the goal exponent beta3
+        (so with ``goal_form="excess"`` it is the move's detour under the turn-aware cost), the
+        local search compares turn-aware costs, and every cost (best length, history, deposit
+        Q / L) is the turn-aware one.
       walk_steps: the step budget of a backtracking walk (forward moves + steps back); 0 = the
         default ``BACKTRACK_BUDGET x max_steps``. The path depth stays capped at ``max_steps``
         moves (a budget below max_steps caps it too). Not used by ``dead_end="stop"``, whose walk
@@ -186,6 +201,7 @@ class ColonyConfig:
     early_exit: bool = True
     dead_end: str = "stop"
     walk_steps: int = 0
+    cost: str = "length"
 
     def __post_init__(self):
         own = "ColonyConfig"
@@ -197,7 +213,7 @@ class ColonyConfig:
         object.__setattr__(self, "walk_steps", check_int(own, "walk_steps", self.walk_steps, 0, 10 ** 7))
         for name, allowed in (("variant", VARIANTS), ("membership", MEMBERSHIPS), ("polar", POLAR_MODES),
                               ("local_search", LOCAL_SEARCH), ("goal_metric", GOAL_METRICS), ("goal_form", GOAL_FORMS),
-                              ("evaporation", EVAPORATION), ("dead_end", DEAD_ENDS)):
+                              ("evaporation", EVAPORATION), ("dead_end", DEAD_ENDS), ("cost", COSTS)):
             check_choice(own, name, getattr(self, name), allowed)
         for name in ("goal_when_visible", "early_exit"):
             object.__setattr__(self, name, check_bool(own, name, getattr(self, name)))

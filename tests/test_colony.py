@@ -214,7 +214,8 @@ def test_numpy_reference_agrees_at_q0_1(thesis_problem, variant, goal_when_visib
 
 def test_attractiveness_matches_the_independent_float64_terms(thesis_problem):
     for cfg in (ColonyConfig(), ColonyConfig(membership="sigmoid", polar="pod", goal_metric="wavefront"),
-                ColonyConfig(membership="polar_mean", polar="band")):
+                ColonyConfig(membership="polar_mean", polar="band"),
+                ColonyConfig(goal_metric="graph", goal_form="excess"), ColonyConfig(goal_metric="wavefront", goal_form="excess")):
         p = Params(beta1=2.0, beta2=1.5, beta3=3.0, eta_floor=0.05)
         got = np.asarray(attract.eta_power(thesis_problem.graph, p, cfg), np.float64)
         ref = eta_numpy(jax.device_get(thesis_problem.graph), {k: float(v) for k, v in p.to_dict().items()}, cfg)

@@ -1,0 +1,88 @@
+"""The goal term's ``excess`` form and the colony under the turn-aware cost (issue 8)."""
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from fuzzy_acs_jax import attract, colony, local_search, optimum, turn_cost
+from fuzzy_acs_jax.params import ColonyConfig, Params
+
+GREEDY = Params(alpha=0.0, beta1=0.0, beta2=0.0, beta3=4.0, q0=1.0)
+
+
+def test_excess_form_is_zero_exactly_on_shortest_path_moves(small_problem):
+    """With the exact cost-to-go, min_j (l_ij + h(j)) = h(i): every reachable row's best move
+    scores exp(0) = 1 and no move scores more (a consistent heuristic), so a greedy ant is optimal."""
+    g = small_problem.graph
+    lg = np.asarray(attract.log_eta_goal(g, "graph", "excess"), np.float64)
+    h = np.asarray(g.goal_cost)
+    reach = (h <= h[int(g.start)] * 10) & (np.arange(g.n_nodes) != int(g.goal)) & (np.asarray(g.nbr) >= 0).any(1)
+    row_max = np.where(np.asarray(g.nbr) >= 0, lg, -np.inf).max(axis=1)
+    np.testing.assert_allclose(row_max[reach], 0.0, atol=1e-4 * float(g.radius))
+    assert np.all(lg[np.asarray(g.nbr) >= 0] <= 1e-4)
+    opt = optimum.optimal_path(small_problem)
+    cfg = ColonyConfig(n_ants=1, n_iters=1, max_steps=opt.n_moves + 2, goal_metric="graph", goal_form="excess",
+                       local_search="none")
+    res = colony.run_colony(small_problem, GREEDY, cfg, seed=0)
+    assert res.success and float(res.best_length) == pytest.approx(opt.length, rel=1e-6)
+
+
+def test_excess_form_contrast_does_not_fade_with_distance(small_problem):
+    """The ratio form's contrast between a node's best and worst move shrinks as h grows; the
+    excess form's depends only on the detour: same detour, same score, near or far."""
+    g = small_problem.graph
+    ex = np.asarray(attract.log_eta_goal(g, "graph", "excess"))
+    h = np.asarray(g.goal_cost)
+    nbr = np.asarray(g.nbr)
+    through = np.asarray(g.step_len) + h[np.maximum(nbr, 0)]
+    detour = through - h[:, None]
+    ok = (nbr >= 0) & (h[:, None] < h.max())
+    np.testing.assert_allclose(ex[ok], -detour[ok] / float(g.radius), rtol=1e-4, atol=1e-4)
+
+
+def _turn_setup(prob, w_turn, **cfg):
+    opt = optimum.optimal_path(prob)
+    config = ColonyConfig(n_ants=8, n_iters=20, max_steps=2 * opt.n_moves + 4, variant="acs1997", goal_metric="graph",
+                          goal_form="excess", local_search="drop_move", cost="turn", **cfg)
+    params = Params(alpha=1.0, beta1=0.0, beta2=0.0, beta3=4.0, q0=0.5, rho=0.1, xi=0.1, tau0=1e-4, w_turn=w_turn,
+                    w_moves=1.0)
+    return config, params
+
+
+@pytest.mark.parametrize("dead_end", ["stop", "backtrack"])
+def test_turn_cost_colony_reports_its_path_cost_and_never_beats_the_exact_optimum(small_problem, dead_end):
+    config, params = _turn_setup(small_problem, 8.0, dead_end=dead_end)
+    exact = turn_cost.turn_optimum(small_problem, 8.0, 1.0)
+    keys = jax.vmap(jax.random.key)(jnp.arange(4))
+    res = jax.device_get(colony.make_solver(config, batched=True)(small_problem.graph, params, keys))
+    assert np.all(res.success)
+    for b in range(4):
+        xy = res.best_xy[b][: int(res.n_moves[b]) + 1]
+        host = turn_cost.path_cost(xy, 8.0, 1.0)
+        assert float(res.best_length[b]) == pytest.approx(host.cost, rel=1e-5)
+        assert host.cost >= exact.cost * (1 - 1e-5)
+    assert np.all(np.diff(res.best_history, axis=1) <= 0)
+
+
+def test_turn_cost_with_zero_weights_is_the_length_colony_bit_for_bit(small_problem):
+    config, params = _turn_setup(small_problem, 0.0)
+    params = params.replace(w_moves=0.0)
+    a = colony.run_colony(small_problem, params, config, seed=3)
+    b = colony.run_colony(small_problem, params, config.replace(cost="length"), seed=3)
+    np.testing.assert_array_equal(a.best_nodes, b.best_nodes)
+    np.testing.assert_array_equal(a.best_history, b.best_history)
+    np.testing.assert_array_equal(a.tau, b.tau)
+
+
+def test_turn_aware_move_pass_never_raises_the_turn_cost(small_problem):
+    """The move pass under cost="turn" keeps or lowers the turn-aware cost of random ant paths
+    (the length-only pass may raise it: it ignores the turns it creates)."""
+    g = small_problem.graph
+    config, params = _turn_setup(small_problem, 30.0, dead_end="backtrack")
+    walk = colony.make_solver(config.replace(local_search="none", n_iters=3, n_ants=16), batched=True)
+    res = walk(g, params.replace(q0=0.0, beta3=1.0), jax.vmap(jax.random.key)(jnp.arange(6)))
+    cost = jax.jit(lambda p: turn_cost.path_cost_jnp(g, p, 30.0, 1.0).cost)
+    move = jax.jit(lambda p: local_search.move_pass(g, local_search.drop_pass(g, p), jnp.float32(30.0)))
+    for nodes in np.asarray(res.best_nodes):
+        before, after = float(cost(nodes)), float(cost(move(nodes)))
+        assert after <= before * (1 + 1e-6)
