@@ -76,7 +76,8 @@ def _pad_host(graph: MoveGraph, shape) -> dict:
                          "(n_nodes, slots, stencil slots, stencil half-width)")
     n, k, n_off, half = shape
     g = graph
-    # stencil slots: new ones go before the last column (the off-lattice goal slot)
+    # stencil slots: new ones go before the last column (the off-lattice goal slot), after the
+    # extra nodes' columns (nodes="connected"), so extra_col stays valid
     full = np.asarray(g.full_slot)
     full = np.concatenate([_pad(full[:, :-1], n, n_off, -1), _pad(full[:, -1:], n, None, -1)], axis=1)
     grow = half - have[3]
@@ -87,7 +88,7 @@ def _pad_host(graph: MoveGraph, shape) -> dict:
         rays=_pad(g.rays, n, None, 0.0), goal_dist=_pad(g.goal_dist, n, None, 0.0),
         goal_geo=_pad(g.goal_geo, n, None, 0.0), goal_cost=_pad(g.goal_cost, n, None, 0.0),
         goal_slot=_pad(g.goal_slot, n, None, -1), anchor=_pad(g.anchor, n, None, 0), full_slot=full,
-        off_index=off_index, start=np.asarray(g.start), goal=np.asarray(g.goal), radius=np.asarray(g.radius),
+        off_index=off_index, extra_col=_pad(g.extra_col, n, None, -1), start=np.asarray(g.start), goal=np.asarray(g.goal), radius=np.asarray(g.radius),
         robot_radius=np.asarray(g.robot_radius))
 
 

@@ -4,8 +4,10 @@ Stage 2 of the pipeline (map -> problem -> colony -> result), built once per map
 on the host (NumPy), then handed to the colony as a :class:`MoveGraph` pytree of device arrays.
 Thesis, NOTES.md sections 1.2-1.3 (lattice, reachability) and 1.5 (polar histogram rays).
 
-Nodes are the free lattice points, then an off-lattice start and goal. Moves use one static
-stencil of lattice offsets (never an n x n matrix), tested with the collision rule of
+Nodes are the free lattice points, then an off-lattice start and goal, then (``nodes=
+"connected"``, :data:`NODE_SETS`) a few off-lattice *extra* nodes where the lattice misses a
+narrow passage. Moves use one static stencil of lattice offsets (never an n x n matrix), plus one
+column per extra node, tested with the collision rule of
 :mod:`geometry` (a move is feasible iff every pixel whose closed square its segment touches is
 inside the map and free in the inflated map; with ``contact="allowed"`` the any-angle benchmarks'
 rule, which lets it touch blocked squares' edges and corners), then packed into the compact table
@@ -27,8 +29,16 @@ from .geometry import (CONTACTS, _cast_rays, _feasible_offsets, _feasible_pairs,
                        segment_cells, segment_contacts, segment_feasible, stencil_offsets)
 from .validation import check_int, check_range
 
-__all__ = ["ProblemError", "MoveGraph", "Problem", "build_problem", "CONTACTS", "check_contact", "segment_cells",
-           "segment_contacts", "segment_feasible", "stencil_offsets", "wavefront"]
+__all__ = ["ProblemError", "MoveGraph", "Problem", "build_problem", "CONTACTS", "NODE_SETS", "check_contact",
+           "check_nodes", "free_components", "segment_cells", "segment_contacts", "segment_feasible", "stencil_offsets", "wavefront"]
+
+#: The node sets of :func:`build_problem`, the default first. ``"lattice"``: the free lattice points
+#: (and an off-lattice start and goal). ``"connected"``: those plus extra off-lattice nodes on
+#: geodesic bridges between the pieces of the lattice's move graph, so that within every connected
+#: component of the free space the lattice nodes, the start and the goal are joined (see
+#: :func:`build_problem`). ``"bridged"``: those plus, for shorter paths, extra nodes on the short
+#: gaps the move graph only goes around (a geodesic spanner, :data:`BRIDGE_STRETCH`).
+NODE_SETS = ("lattice", "connected", "bridged")
 
 
 class ProblemError(ValueError):
@@ -38,15 +48,15 @@ class ProblemError(ValueError):
 @functools.partial(
     jax.tree_util.register_dataclass,
     data_fields=["xy", "nbr", "step_len", "clearance", "sector", "rays", "goal_dist", "goal_geo", "goal_cost", "goal_slot",
-                 "anchor", "full_slot", "off_index", "start", "goal", "radius", "robot_radius"],
+                 "anchor", "full_slot", "off_index", "extra_col", "start", "goal", "radius", "robot_radius"],
     meta_fields=[],
 )
 @dataclasses.dataclass(frozen=True)
 class MoveGraph:
     """Device arrays of one planning problem (a pytree: vmap over problems of equal shapes works).
 
-    n = number of nodes, K = compact slots per node, n_full = stencil slots + 1 (the goal slot),
-    R = stencil half-width in lattice units, n_rays = polar histogram directions.
+    n = number of nodes, K = compact slots per node, n_full = stencil slots + extra nodes + 1 (the
+    goal slot), R = stencil half-width in lattice units, n_rays = polar histogram directions.
     """
 
     xy: jax.Array         # f32[n, 2] node coordinates, pixels (x = column, y = row)
@@ -62,9 +72,11 @@ class MoveGraph:
     goal_cost: jax.Array  # f32[n] exact cost-to-go on this move graph (shortest move-path length to the
                           #        goal), pixels; unreachable: 10 x the largest finite value + 1
     goal_slot: jax.Array  # i32[n] compact slot whose target is the goal, -1 = none
-    anchor: jax.Array     # i32[n, 2] lattice coordinates (i, j) of each node (start/goal: nearest)
-    full_slot: jax.Array  # i32[n, n_full] compact slot of each stencil slot, -1 = infeasible
+    anchor: jax.Array     # i32[n, 2] lattice coordinates (i, j) of each node (off the lattice: nearest)
+    full_slot: jax.Array  # i32[n, n_full] compact slot of each full-layout slot, -1 = infeasible: the
+                          #        stencil slots, one column per extra node, the goal slot last
     off_index: jax.Array  # i32[2R+1, 2R+1] stencil index of lattice offset (di+R, dj+R), -1 = none
+    extra_col: jax.Array  # i32[n] full-layout column of each extra node (nodes="connected"), -1 = none
     start: jax.Array      # i32[] start node
     goal: jax.Array       # i32[] goal node
     radius: jax.Array     # f32[] reach radius, pixels
@@ -81,8 +93,9 @@ class MoveGraph:
     def edge_slot(self, a, b):
         """Compact slot of the move a -> b, or -1 when it is not a feasible move. O(1), traceable.
 
-        Lattice targets are found through the stencil (``anchor[b] - anchor[a]``); an off-lattice
-        goal through the extra last stencil slot. The answer is checked against ``nbr``.
+        Lattice targets are found through the stencil (``anchor[b] - anchor[a]``); an extra node
+        through its own column (``extra_col[b]``); an off-lattice goal through the last slot. The
+        answer is checked against ``nbr``.
 
         Args:
           a, b: i32[] node indices (b = -1 gives -1).
@@ -93,6 +106,8 @@ class MoveGraph:
         inside = jnp.all(jnp.abs(d) <= half)
         o = self.off_index[jnp.clip(d[1] + half, 0, 2 * half), jnp.clip(d[0] + half, 0, 2 * half)]
         slot = jnp.where(inside & (o >= 0), self.full_slot[a, jnp.maximum(o, 0)], -1)
+        col = self.extra_col[jnp.maximum(b, 0)]
+        slot = jnp.where(col >= 0, self.full_slot[a, jnp.maximum(col, 0)], slot)
         goal_slot = self.full_slot[a, n_off]  # >= 0 only for an off-lattice goal in reach
         slot = jnp.where((b == self.goal) & (goal_slot >= 0), goal_slot, slot)
         ok = (slot >= 0) & (b >= 0) & (self.nbr[a, jnp.maximum(slot, 0)] == b)
@@ -110,12 +125,19 @@ class Problem:
       start_xy, goal_xy: (x, y) pixels.
       spacing, radius, robot_radius: pixels.
       graph: the device arrays.
-      n_lattice: number of lattice nodes (the start and goal follow when off the lattice).
+      n_lattice: number of lattice nodes (the start and goal follow when off the lattice, then
+        the extra nodes).
       offsets: int [n_off, 2] the full layout's stencil in lattice units (di, dj) = (dx, dy) / spacing:
         (0, 0) and every offset within radius + spacing (a lattice node's moves use those with
         0 < |o| spacing <= radius).
       contact: the collision rule's contact convention, ``"forbidden"`` or ``"allowed"``
         (:data:`geometry.CONTACTS`); a follower checks the path with the same one.
+      nodes: the node set (:data:`NODE_SETS`).
+      n_extra: number of extra nodes (``nodes="connected"``), the last ``n_extra`` node indices.
+      joined: within the free-space component of the start (4-connected free pixels of the inflated
+        map, the components of both contact conventions), whether every lattice node and the
+        goal (when it lies there) are joined to the start through moves; None for ``"lattice"``
+        (not computed).
     """
 
     map: maps_lib.OccupancyMap
@@ -131,6 +153,9 @@ class Problem:
     offsets: np.ndarray
     n_rays: int
     contact: str = "forbidden"
+    nodes: str = "lattice"
+    n_extra: int = 0
+    joined: bool | None = None
 
     @property
     def n_nodes(self) -> int:
@@ -155,7 +180,7 @@ class Problem:
             "width": self.map.width, "height": self.map.height,
             "start": list(self.start_xy), "goal": list(self.goal_xy), "spacing": self.spacing,
             "radius": self.radius, "robot_radius": self.robot_radius, "contact": self.contact,
-            "n_nodes": self.n_nodes,
+            "nodes": self.nodes, "n_nodes": self.n_nodes, "n_extra": self.n_extra,
             "n_stencil": int(len(stencil_offsets(self.spacing, self.radius))), "n_slots": self.n_slots,
             "n_moves": int((nbr >= 0).sum()),
         }
@@ -212,10 +237,19 @@ def _real(name: str, value, lo=None, hi=None, lo_open=False) -> float:
     return v
 
 
-def _check_settings(occupancy, spacing, radius, robot_radius, n_rays, ray_range, contact="forbidden"):
+def check_nodes(value, owner: str = _OWNER, error=ProblemError) -> str:
+    """``value`` if it names a node set (:data:`NODE_SETS`), else ``error`` naming them."""
+    if not isinstance(value, str) or value not in NODE_SETS:
+        raise error(f"{owner} nodes must be one of {', '.join(repr(c) for c in NODE_SETS)}, got {value!r}")
+    return value
+
+
+def _check_settings(occupancy, spacing, radius, robot_radius, n_rays, ray_range, contact="forbidden",
+                    nodes="lattice"):
     """The settings of :func:`build_problem`, checked; returns the numeric ones as (int, float,
     float, int, float), the default ray range filled in."""
     check_contact(contact, _OWNER, error=ProblemError)
+    check_nodes(nodes, _OWNER, error=ProblemError)
     if not isinstance(occupancy, maps_lib.OccupancyMap):
         raise ProblemError(f"occupancy must be an OccupancyMap (see fuzzy_acs_jax.maps), got {type(occupancy)}")
     spacing = check_int(_OWNER, "spacing", spacing, lo=1, error=ProblemError)
@@ -259,22 +293,15 @@ def _check_point(name, p, m: maps_lib.OccupancyMap, inflated, dist, robot_radius
 # Building: nodes -> stencil -> moves -> compact table -> node terms
 # ----------------------------------------------------------------------------------------------
 class _Nodes(NamedTuple):
-    """The nodes of one problem. n = n_lat + (start off the lattice) + (goal off the lattice)."""
+    """The nodes of one problem. n = n_lat + (start off the lattice) + (goal off the lattice) + n_extra."""
 
-    xy: np.ndarray         # int64 [n, 2] pixels: lattice nodes row-major, then off-lattice start, goal
+    xy: np.ndarray         # int64 [n, 2] pixels: lattice nodes row-major, then off-lattice start, goal, extras
     anchor: np.ndarray     # int64 [n, 2] nearest lattice coordinates (i, j) = rint(xy / spacing)
     lat_index: np.ndarray  # int64 [ceil(H / s), ceil(W / s)] node of lattice point (j, i), -1 = blocked
     n_lat: int
     start: int
     goal: int
-
-
-class _Stencil(NamedTuple):
-    """The full layout's stencil (see :func:`_stencil`). R = floor((radius + spacing) / spacing)."""
-
-    offsets: np.ndarray    # int32 [n_off, 2] lattice offsets (di, dj), (0, 0) first
-    in_reach: np.ndarray   # int64 [n_reach] indices of the offsets with 0 < |o| spacing <= radius
-    off_index: np.ndarray  # int32 [2R + 1, 2R + 1] index of offset (di, dj) at (dj + R, di + R), -1 = none
+    n_extra: int = 0       # extra nodes (nodes="connected"): the last n_extra rows
 
 
 def _nodes(inflated: np.ndarray, spacing: int, start_xy, goal_xy) -> _Nodes:
@@ -306,6 +333,23 @@ def _nodes(inflated: np.ndarray, spacing: int, start_xy, goal_xy) -> _Nodes:
     return _Nodes(xy=xy, anchor=anchor, lat_index=lat_index, n_lat=n_lat, start=start, goal=goal)
 
 
+class _Stencil(NamedTuple):
+    """The full layout's stencil (see :func:`_stencil`). R = floor((radius + spacing) / spacing)."""
+
+    offsets: np.ndarray    # int32 [n_off, 2] lattice offsets (di, dj), (0, 0) first
+    in_reach: np.ndarray   # int64 [n_reach] indices of the offsets with 0 < |o| spacing <= radius
+    off_index: np.ndarray  # int32 [2R + 1, 2R + 1] index of offset (di, dj) at (dj + R, di + R), -1 = none
+
+
+def _with_extras(nodes: _Nodes, extra_xy, spacing: int) -> _Nodes:
+    """``nodes`` (lattice, start, goal) with the extra nodes ``extra_xy`` (int [m, 2] pixels) appended."""
+    extra_xy = np.asarray(extra_xy, dtype=np.int64).reshape(-1, 2)
+    base = len(nodes.xy) - nodes.n_extra
+    xy = np.concatenate([nodes.xy[:base], extra_xy], axis=0)
+    anchor = np.rint(xy / spacing).astype(np.int64)
+    return nodes._replace(xy=xy, anchor=anchor, n_extra=len(extra_xy))
+
+
 def _stencil(spacing: int, radius: float) -> _Stencil:
     """The full layout's stencil: (0, 0) and every offset within ``radius + spacing``.
 
@@ -331,47 +375,380 @@ def _stencil_targets(nodes: _Nodes, offsets: np.ndarray) -> np.ndarray:
     return np.where(in_grid, nodes.lat_index[np.clip(tgt[..., 1], 0, gj - 1), np.clip(tgt[..., 0], 0, gi - 1)], -1)
 
 
+def _lattice_moves(nodes: _Nodes, stencil: _Stencil, free_pad: np.ndarray, pad: int, spacing: int,
+                   contact: str = "forbidden") -> np.ndarray:
+    """bool [n_lat, n_reach]: the lattice sources' in-reach moves, one gather per offset
+    (translation invariance of the collision rule), before any masking (moves into the start and
+    out of the goal included: the collision rule is symmetric)."""
+    n_lat, offsets, in_reach = nodes.n_lat, stencil.offsets, stencil.in_reach
+    tgt = _stencil_targets(nodes._replace(anchor=nodes.anchor[:n_lat]), offsets[in_reach])
+    return _feasible_offsets(free_pad, pad, nodes.xy[:n_lat], offsets[in_reach] * spacing, contact) & (tgt >= 0)
+
+
+def _pad_for(radius: float, spacing: int) -> int:
+    """The blocked border of the padded map (:func:`geometry._padded_free`): every tested segment
+    (at most ``radius`` long, from a pixel at most ``spacing`` from its anchor) stays on it."""
+    return int(math.ceil(radius)) + 2 * spacing + 2
+
+
 def _moves(nodes: _Nodes, stencil: _Stencil, inflated: np.ndarray, spacing: int, radius: float,
-           contact: str = "forbidden"):
-    """Full-stencil feasibility of every node's moves, the goal slot last.
+           contact: str = "forbidden", lattice_ok: np.ndarray | None = None):
+    """Full-layout feasibility of every node's moves: the stencil slots, one column per extra
+    node, the goal slot last.
 
     Lattice sources test their in-reach offsets with one gather per offset; an off-lattice start
-    tests its own segments to the lattice points within ``radius`` of itself; every node within
-    reach of an off-lattice goal gets it in the last slot. The goal has no moves and nothing moves
-    back into the start. ``contact`` is the collision rule's convention (:data:`geometry.CONTACTS`).
+    and the extra nodes test their own segments to the lattice points within ``radius`` of
+    themselves; every node within reach of an extra node, or of an off-lattice goal, gets it in
+    that node's column. The goal has no moves and nothing moves back into the start; no move has
+    length 0. ``contact`` is the collision rule's convention (:data:`geometry.CONTACTS`).
+    ``lattice_ok``: :func:`_lattice_moves` when already computed.
 
     Returns:
-      full_nbr: int64 [n, n_off + 1] target node per stencil slot (-1 = none); full_ok: bool
-      [n, n_off + 1] the slot is a feasible move.
+      full_nbr: int64 [n, n_off + n_extra + 1] target node per slot (-1 = none); full_ok: bool
+      [n, n_off + n_extra + 1] the slot is a feasible move.
     """
     xy, n_lat, start, goal = nodes.xy, nodes.n_lat, nodes.start, nodes.goal
     offsets, in_reach = stencil.offsets, stencil.in_reach
-    n, n_off = len(xy), len(offsets)
+    n, n_off, n_ext = len(xy), len(offsets), nodes.n_extra
+    e0 = n - n_ext  # the first extra node
     r2 = radius * radius + 1e-9
-    pad = int(math.ceil(radius)) + 2 * spacing + 2
+    pad = _pad_for(radius, spacing)
     free_pad = _padded_free(inflated, pad)
 
     full_nbr = _stencil_targets(nodes, offsets)
     full_ok = np.zeros((n, n_off + 1), dtype=bool)
-    # Lattice sources: one gather per offset (translation invariance of the collision rule).
-    full_ok[:n_lat, in_reach] = (_feasible_offsets(free_pad, pad, xy[:n_lat], offsets[in_reach] * spacing, contact)
-                                 & (full_nbr[:n_lat, in_reach] >= 0))
+    if lattice_ok is None:
+        lattice_ok = _lattice_moves(nodes, stencil, free_pad, pad, spacing, contact)
+    full_ok[:n_lat, in_reach] = lattice_ok
     if start >= n_lat:  # an off-lattice start: its own segments, within the radius of the start itself
         delta = nodes.anchor[start] * spacing + offsets * spacing - xy[start]  # [n_off, 2] pixels
         cand = ((delta ** 2).sum(1) <= r2) & (full_nbr[start] >= 0)
         full_ok[start, np.nonzero(cand)[0]] = _feasible_offsets(free_pad, pad, xy[start:start + 1], delta[cand],
                                                                 contact)[0]
+    if n_ext:  # extra sources: likewise, all (extra, offset) pairs in one gather
+        delta = (nodes.anchor[e0:, None, :] + offsets[None]) * spacing - xy[e0:, None, :]  # [n_ext, n_off, 2]
+        rows, cols = np.nonzero(((delta ** 2).sum(-1) <= r2) & (full_nbr[e0:] >= 0))
+        full_ok[e0 + rows, cols] = _feasible_pairs(free_pad, pad, xy[e0 + rows], delta[rows, cols], contact)
     full_nbr = np.concatenate([full_nbr, -np.ones((n, 1), dtype=np.int64)], axis=1)
     if goal >= n_lat:  # the goal slot: every node within reach of an off-lattice goal
         d_goal = xy[goal] - xy  # [n, 2]
-        near = np.nonzero(((d_goal ** 2).sum(1) <= r2) & (np.arange(n) != goal))[0]
+        d2 = (d_goal ** 2).sum(1)
+        near = np.nonzero((d2 <= r2) & (d2 > 0) & (np.arange(n) != goal))[0]
         near = near[_feasible_pairs(free_pad, pad, xy[near], d_goal[near], contact)]
         full_ok[near, n_off] = True
         full_nbr[near, n_off] = goal
+    if n_ext:  # the extra columns, before the goal slot: column n_off + k holds extra node e0 + k
+        ext_nbr = np.broadcast_to(np.arange(e0, n, dtype=np.int64), (n, n_ext)).copy()
+        ext_ok = np.zeros((n, n_ext), dtype=bool)
+        # lattice sources: those in each extra node's own stencil window (the reach is symmetric)
+        lat_src = full_nbr[e0:, :n_off]  # [n_ext, n_off]
+        kk, cc = np.nonzero(lat_src >= 0)
+        src = np.concatenate([lat_src[kk, cc], np.zeros(0, np.int64)])
+        ext = kk
+        # off-lattice sources (start, goal, extras): all pairs
+        off_src = np.arange(n_lat, n)
+        ss, kk2 = np.meshgrid(off_src, np.arange(n_ext), indexing="ij")
+        src = np.concatenate([src, ss.ravel()])
+        ext = np.concatenate([ext, kk2.ravel()])
+        delta = xy[e0 + ext] - xy[src]
+        d2 = (delta ** 2).sum(1)
+        keep = (d2 <= r2) & (d2 > 0) & (src != goal) & (src != e0 + ext)
+        src, ext, delta = src[keep], ext[keep], delta[keep]
+        ext_ok[src, ext] = _feasible_pairs(free_pad, pad, xy[src], delta, contact)
+        full_nbr = np.concatenate([full_nbr[:, :n_off], ext_nbr, full_nbr[:, n_off:]], axis=1)
+        full_ok = np.concatenate([full_ok[:, :n_off], ext_ok, full_ok[:, n_off:]], axis=1)
     full_ok[goal] = False  # the goal is terminal
     full_ok &= full_nbr >= 0
     full_ok &= full_nbr != start  # no move back into the start (it is always visited)
     return full_nbr, full_ok
+
+
+# ----------------------------------------------------------------------------------------------
+# nodes="connected": extra nodes on geodesic bridges where the lattice misses a passage
+# ----------------------------------------------------------------------------------------------
+_CROSS = np.array([[0, 1, 0], [1, 1, 1], [0, 1, 0]], dtype=bool)
+
+
+def free_components(inflated: np.ndarray) -> np.ndarray:
+    """int [H, W]: connected components of the free pixels (0 = blocked, 1.. = component).
+
+    4-connected under both contact conventions: a feasible move only touches free pixels, and
+    consecutive ones share an edge or (``"allowed"``: at a corner, with one of the two other
+    pixels there free, as the corner squeeze is refused; ``"forbidden"``: all four free) a corner
+    next to a free pixel that shares an edge with both; conversely two free pixels that share an
+    edge are joined by a unit move. So these components are exactly the pieces of the map that
+    moves of any length can join.
+    """
+    from scipy import ndimage
+
+    labels, _ = ndimage.label(~inflated, structure=_CROSS)
+    return labels
+
+
+def _pixel_graph(inflated: np.ndarray, contact: str, diagonal: bool):
+    """The free pixels as a graph for the bridges' geodesics: node y * W + x, unit steps of
+    length 1 and (``diagonal``) diagonal steps of length sqrt(2) where the collision rule
+    allows them (``"forbidden"``: both side pixels free; ``"allowed"``: one), so every step is a
+    feasible move. Returns (csr [HW, HW] symmetric, a, b, w: the undirected edges)."""
+    from scipy.sparse import csr_matrix
+
+    h, w = inflated.shape
+    free = ~inflated
+    idx = np.arange(h * w).reshape(h, w)
+    parts = []
+
+    def add(mask, ia, ib, length):
+        parts.append((ia[mask], ib[mask], np.full(int(mask.sum()), length)))
+
+    add(free[:, :-1] & free[:, 1:], idx[:, :-1], idx[:, 1:], 1.0)
+    add(free[:-1, :] & free[1:, :], idx[:-1, :], idx[1:, :], 1.0)
+    if diagonal:
+        both = contact == "forbidden"
+        for ia, ib, sa, sb, ea, eb in (
+                (idx[:-1, :-1], idx[1:, 1:], free[:-1, 1:], free[1:, :-1], free[:-1, :-1], free[1:, 1:]),
+                (idx[:-1, 1:], idx[1:, :-1], free[:-1, :-1], free[1:, 1:], free[:-1, 1:], free[1:, :-1])):
+            side = (sa & sb) if both else (sa | sb)
+            add(ea & eb & side, ia, ib, math.sqrt(2.0))
+    a = np.concatenate([p[0] for p in parts])
+    b = np.concatenate([p[1] for p in parts])
+    wt = np.concatenate([p[2] for p in parts])
+    graph = csr_matrix((np.concatenate([wt, wt]), (np.concatenate([a, b]), np.concatenate([b, a]))),
+                       shape=(h * w, h * w))
+    return graph, a, b, wt
+
+
+def _path_to_root(pred: np.ndarray, p: int) -> list[int]:
+    """Pixel ids from ``p`` back to its Dijkstra root (scipy predecessors, -9999 at the root)."""
+    out = [int(p)]
+    while pred[out[-1]] >= 0:
+        out.append(int(pred[out[-1]]))
+    return out
+
+
+def _chain(path: np.ndarray, avoid: set, free_pad: np.ndarray, pad: int, radius: float, contact: str) -> list[int]:
+    """Greedy string pulling along a pixel path (int [m + 1, 2] (x, y), every step a feasible
+    move): from each waypoint the farthest path pixel that one feasible move within ``radius``
+    reaches, until the end. Returns the indices of the interior waypoints (the extra nodes).
+    Pixels in ``avoid`` (the start and the goal) are passed over when another pixel is in reach."""
+    r2 = radius * radius + 1e-9
+    m = len(path) - 1
+    window = int(math.ceil(2 * radius)) + 2
+    out, i = [], 0
+    while True:
+        js = np.arange(i + 1, min(m, i + window) + 1)
+        d = path[js] - path[i]
+        js, d = js[(d ** 2).sum(1) <= r2], d[(d ** 2).sum(1) <= r2]
+        ok = js[_feasible_pairs(free_pad, pad, np.repeat(path[i:i + 1], len(js), axis=0), d, contact)]
+        # ok holds i + 1 at least (a path step is a feasible move in reach)
+        if ok[-1] == m:
+            return out
+        pick = [j for j in ok[::-1] if tuple(path[j]) not in avoid]
+        i = int(pick[0] if pick else ok[-1])
+        out.append(i)
+
+
+def _join_lattice(nodes: _Nodes, stencil: _Stencil, lattice_ok: np.ndarray, inflated: np.ndarray,
+                  pixels, free_pad: np.ndarray, pad: int, radius: float, contact: str) -> list[tuple[int, int]]:
+    """Extra node pixels that join the pieces of the lattice's move graph inside every free-space
+    component.
+
+    Mehlhorn's Steiner-tree construction on the free pixels: one multi-source Dijkstra from all
+    lattice nodes gives each free pixel its nearest lattice node (a geodesic Voronoi partition);
+    every pixel step between the regions of two different pieces is a candidate bridge (nearest
+    node - step - nearest node, its geodesic length); a minimum spanning forest of the pieces over
+    the shortest bridge of each pair (Kruskal) picks one bridge per join, and :func:`_chain` puts
+    nodes along it. Each piece is joined once, so the count is bounded by (pieces - components)
+    x (nodes per bridge)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components, dijkstra
+
+    n_lat = nodes.n_lat
+    rows = np.repeat(np.arange(n_lat)[:, None], lattice_ok.shape[1], axis=1)[lattice_ok]
+    tgt = _stencil_targets(nodes._replace(anchor=nodes.anchor[:n_lat]), stencil.offsets[stencil.in_reach])[lattice_ok]
+    # a goal on the lattice is no way through (it has no moves): it is not part of the pieces, and
+    # _attach_ends joins it like an off-lattice goal
+    member = np.arange(n_lat) != nodes.goal
+    through = member[rows] & member[tgt]
+    _, piece = connected_components(coo_matrix((np.ones(int(through.sum())), (rows[through], tgt[through])),
+                                               shape=(n_lat, n_lat)), directed=False)
+    if len(np.unique(piece[member])) < 2:
+        return []
+    graph, ea, eb, ew = pixels
+    w = inflated.shape[1]
+    src = np.nonzero(member)[0]
+    src_pix = nodes.xy[src, 1] * w + nodes.xy[src, 0]
+    dist, pred, source = dijkstra(graph, indices=src_pix, return_predecessors=True, min_only=True)
+    node_of_pix = np.full(inflated.size, -1, dtype=np.int64)
+    node_of_pix[src_pix] = src
+    ok = np.isfinite(dist[ea]) & np.isfinite(dist[eb])
+    ea, eb, ew = ea[ok], eb[ok], ew[ok]
+    pa, pb = piece[node_of_pix[source[ea]]], piece[node_of_pix[source[eb]]]
+    cross = pa != pb
+    ea, eb, ew, pa, pb = ea[cross], eb[cross], ew[cross], pa[cross], pb[cross]
+    cost = dist[ea] + ew + dist[eb]
+    lo, hi = np.minimum(pa, pb), np.maximum(pa, pb)
+    order = np.lexsort((eb, ea, cost))  # the cheapest bridge first, ties by pixel: deterministic
+    parent = np.arange(piece.max() + 1)
+
+    def find(x):
+        while parent[x] != x:
+            parent[x] = parent[parent[x]]
+            x = parent[x]
+        return x
+
+    avoid = {tuple(nodes.xy[nodes.start]), tuple(nodes.xy[nodes.goal])}
+    extra: dict[tuple[int, int], None] = {}
+    for e in order:
+        ra, rb = find(lo[e]), find(hi[e])
+        if ra == rb:
+            continue
+        parent[max(ra, rb)] = min(ra, rb)
+        ids = _path_to_root(pred, ea[e])[::-1] + _path_to_root(pred, eb[e])
+        path = np.stack([np.asarray(ids) % w, np.asarray(ids) // w], axis=1)
+        for j in _chain(path, avoid, free_pad, pad, radius, contact):
+            extra.setdefault((int(path[j, 0]), int(path[j, 1])), None)
+    return list(extra)
+
+
+def _attach_ends(nodes: _Nodes, full_nbr: np.ndarray, full_ok: np.ndarray, labels: np.ndarray, pixels,
+                 free_pad: np.ndarray, pad: int, radius: float, contact: str) -> list[tuple[int, int]]:
+    """Extra node pixels that join the start (the goal) to the other nodes of its free-space
+    component when it has no move to (from) any of them: a chain along the geodesic to the nearest
+    one (the goal (start) when there is no other)."""
+    from scipy.sparse.csgraph import dijkstra
+
+    graph = pixels[0]
+    n, w = len(nodes.xy), labels.shape[1]
+    start, goal = nodes.start, nodes.goal
+    comp = labels[nodes.xy[:, 1], nodes.xy[:, 0]]
+    others = np.ones(n, dtype=bool)
+    others[[start, goal]] = False
+    into_goal = np.zeros(n, dtype=bool)
+    into_goal[np.nonzero(full_ok & (full_nbr == goal))[0]] = True
+    extra: dict[tuple[int, int], None] = {}
+    avoid = {tuple(nodes.xy[start]), tuple(nodes.xy[goal])}
+    direct = bool(into_goal[start])  # a move start -> goal
+    for end, other, has in ((start, goal, (full_ok[start] & (full_nbr[start] != goal)).any()),
+                            (goal, start, (into_goal & others).any())):
+        targets = np.nonzero(others & (comp == comp[end]))[0]
+        if has:
+            continue
+        if len(targets) == 0:  # nothing else in its component: join the two ends, once
+            if direct or comp[other] != comp[end]:
+                continue
+            targets, direct = np.array([other]), True
+        dist, pred = dijkstra(graph, indices=int(nodes.xy[end, 1] * w + nodes.xy[end, 0]), return_predecessors=True)
+        pix = nodes.xy[targets, 1] * w + nodes.xy[targets, 0]
+        ids = _path_to_root(pred, int(pix[np.argmin(dist[pix])]))[::-1]
+        path = np.stack([np.asarray(ids) % w, np.asarray(ids) // w], axis=1)
+        for j in _chain(path, avoid, free_pad, pad, radius, contact):
+            extra.setdefault((int(path[j, 0]), int(path[j, 1])), None)
+    return list(extra)
+
+
+def _connected_moves(nodes: _Nodes, stencil: _Stencil, inflated: np.ndarray, labels: np.ndarray, spacing: int,
+                     radius: float, contact: str, node_set: str = "connected"):
+    """``nodes="connected"`` / ``"bridged"``: the extra nodes (:func:`_join_lattice`, then :func:`_attach_ends`) and
+    the full-layout moves of the augmented node set. Returns ((full_nbr, full_ok), nodes)."""
+    pad = _pad_for(radius, spacing)
+    free_pad = _padded_free(inflated, pad)
+    lattice_ok = _lattice_moves(nodes, stencil, free_pad, pad, spacing, contact)
+    pixels = _pixel_graph(inflated, contact, diagonal=radius * radius >= 2.0)
+    extra = _join_lattice(nodes, stencil, lattice_ok, inflated, pixels, free_pad, pad, radius, contact)
+    nodes = _with_extras(nodes, extra, spacing)
+    full = _moves(nodes, stencil, inflated, spacing, radius, contact, lattice_ok)
+    more = [p for p in _attach_ends(nodes, *full, labels, pixels, free_pad, pad, radius, contact) if p not in set(extra)]
+    if more:
+        extra = extra + more
+        nodes = _with_extras(nodes, extra, spacing)
+        full = _moves(nodes, stencil, inflated, spacing, radius, contact, lattice_ok)
+    if node_set == "bridged":
+        have = set(map(tuple, nodes.xy.tolist()))
+        more = [p for p in _spanner(nodes, *full, inflated, pixels, free_pad, pad, radius, contact) if p not in have]
+        if more:
+            nodes = _with_extras(nodes, extra + more, spacing)
+            full = _moves(nodes, stencil, inflated, spacing, radius, contact, lattice_ok)
+    return full, nodes
+
+
+#: ``nodes="bridged"``: a gap between two nodes is bridged when the move graph's shortest way
+#: between them is longer than this many times the geodesic through the gap.
+BRIDGE_STRETCH = 1.25
+
+
+def _spanner(nodes: _Nodes, full_nbr: np.ndarray, full_ok: np.ndarray, inflated: np.ndarray, pixels,
+             free_pad: np.ndarray, pad: int, radius: float, contact: str,
+             stretch: float = BRIDGE_STRETCH) -> list[tuple[int, int]]:
+    """``nodes="bridged"``: extra node pixels on the short gaps the move graph goes around.
+
+    A greedy geodesic spanner over the geodesic Voronoi partition of *all* nodes (one
+    multi-source Dijkstra on the free pixels): every two nodes whose regions touch and that no
+    move joins are a candidate gap, its length the geodesic nearest node - step - nearest node;
+    shortest first, a gap is bridged (a :func:`_chain` along that geodesic) when the graph so far
+    (moves, undirected, plus the bridges taken, at their geodesic length) has no way between the
+    two nodes within ``stretch`` times the gap. At most one bridge per touching pair: bounded by
+    the region adjacencies (planar: fewer than 3 per node)."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import dijkstra
+
+    graph, ea, eb, ew = pixels
+    n, w = len(nodes.xy), inflated.shape[1]
+    pix = nodes.xy[:, 1] * w + nodes.xy[:, 0]
+    uniq, first = np.unique(pix, return_index=True)  # an extra node may share the start's (goal's) pixel
+    node_of_pix = np.full(inflated.size, -1, dtype=np.int64)
+    node_of_pix[uniq] = first
+    dist, pred, source = dijkstra(graph, indices=uniq, return_predecessors=True, min_only=True)
+    ok = np.isfinite(dist[ea]) & np.isfinite(dist[eb])
+    ea, eb, ew = ea[ok], eb[ok], ew[ok]
+    u, v = node_of_pix[source[ea]], node_of_pix[source[eb]]
+    cross = u != v
+    ea, eb, ew, u, v = ea[cross], eb[cross], ew[cross], u[cross], v[cross]
+    cost = dist[ea] + ew + dist[eb]
+    lo, hi = np.minimum(u, v), np.maximum(u, v)
+    order = np.lexsort((eb, ea, cost))
+    _, keep = np.unique((lo * n + hi)[order], return_index=True)  # the shortest gap of each pair
+    order = order[np.sort(keep)]
+    rows, cols = np.nonzero(full_ok)
+    tgt = full_nbr[rows, cols]
+    moved = set(zip(np.minimum(rows, tgt).tolist(), np.maximum(rows, tgt).tolist()))
+    order = np.array([e for e in order if (int(lo[e]), int(hi[e])) not in moved], dtype=np.int64)
+    if len(order) == 0:
+        return []
+    length = np.hypot(*(nodes.xy[tgt] - nodes.xy[rows]).T)
+    er, ec, el = [rows], [tgt], [length]
+    avoid = {tuple(nodes.xy[nodes.start]), tuple(nodes.xy[nodes.goal])}
+    extra: dict[tuple[int, int], None] = {}
+    moves = None
+    for e in order:
+        if moves is None:
+            r, c = np.concatenate(er), np.concatenate(ec)
+            moves = coo_matrix((np.concatenate(el), (r, c)), shape=(n, n)).tocsr()
+        limit = stretch * cost[e]
+        if dijkstra(moves, directed=False, indices=int(lo[e]), limit=limit)[hi[e]] <= limit:
+            continue
+        ids = _path_to_root(pred, ea[e])[::-1] + _path_to_root(pred, eb[e])
+        path = np.stack([np.asarray(ids) % w, np.asarray(ids) // w], axis=1)
+        for j in _chain(path, avoid, free_pad, pad, radius, contact):
+            extra.setdefault((int(path[j, 0]), int(path[j, 1])), None)
+        er.append(np.array([lo[e]])), ec.append(np.array([hi[e]])), el.append(np.array([cost[e]]))
+        moves = None
+    return list(extra)
+
+
+def _host_moves(inflated: np.ndarray, labels: np.ndarray, spacing: int, radius: float, contact: str, node_set: str,
+                start_xy, goal_xy):
+    """The host part of :func:`build_problem` (checked settings): nodes, stencil and the compact
+    move table. Returns (nodes, stencil, nbr, valid, full_slot, extra_col int64 [n])."""
+    nodes = _nodes(inflated, spacing, start_xy, goal_xy)
+    stencil = _stencil(spacing, radius)
+    if node_set == "lattice":
+        full = _moves(nodes, stencil, inflated, spacing, radius, contact)
+    else:
+        full, nodes = _connected_moves(nodes, stencil, inflated, labels, spacing, radius, contact, node_set)
+    nbr, valid, full_slot = _compact(*full)
+    extra_col = -np.ones(len(nodes.xy), dtype=np.int64)
+    extra_col[len(nodes.xy) - nodes.n_extra:] = len(stencil.offsets) + np.arange(nodes.n_extra)
+    return nodes, stencil, nbr, valid, full_slot, extra_col
 
 
 def _compact(full_nbr: np.ndarray, full_ok: np.ndarray):
@@ -463,6 +840,18 @@ def _graph_cost_to_go(nbr, step_len, goal_node: int) -> np.ndarray:
     return np.where(finite, d, 10.0 * (d[finite].max() if finite.any() else 1.0) + 1.0)
 
 
+def _reaches(nbr: np.ndarray, a: int, b: int) -> bool:
+    """Whether moves of the compact table ``nbr`` lead from node ``a`` to node ``b`` (host BFS)."""
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import breadth_first_order
+
+    n = len(nbr)
+    rows, cols = np.nonzero(nbr >= 0)
+    order = breadth_first_order(csr_matrix((np.ones(len(rows)), (rows, nbr[rows, cols])), shape=(n, n)), a,
+                                directed=True, return_predecessors=False)
+    return bool(np.isin(b, order))
+
+
 def _rays(occupied, xy, n_rays: int, ray_range: float) -> jax.Array:
     """f32 [n, n_rays]: obstacle distance per direction from every node, on the *uninflated* map."""
     rpad = int(math.ceil(ray_range)) + 2
@@ -481,6 +870,7 @@ def build_problem(
     n_rays: int = 72,
     ray_range: float | None = None,
     contact: str = "forbidden",
+    nodes: str = "lattice",
 ) -> Problem:
     """Builds the lattice, the stencil, the feasible moves and the polar rays for one request.
 
@@ -498,12 +888,26 @@ def build_problem(
         squares' edges and corners, but not cross a blocked square's interior, pass between two
         diagonally touching blocked squares, or run along an edge they share
         (``docs/DESIGN.md``, "Contact conventions").
+      nodes: the node set (:data:`NODE_SETS`). ``"lattice"`` (default): the free lattice points,
+        and the start and goal when they are off the lattice. ``"connected"``: those plus extra
+        off-lattice nodes where the lattice misses a narrow passage (a one-cell door at spacing
+        2-4 has no lattice point in or near it): within every connected component of the free
+        space (:func:`free_components`), the pieces of the lattice's move graph are joined by a
+        minimum spanning forest of geodesic bridges (one multi-source Dijkstra on the free pixels,
+        Mehlhorn's Steiner-tree construction), each bridge strung with the fewest nodes a greedy
+        farthest-visible walk along it needs; then a start (goal) with no move to (from) another
+        node of its component is joined to the nearest one the same way. Extra nodes follow the
+        start and goal in the node order (``Problem.n_extra``, ``MoveGraph.extra_col``), their
+        moves are tested with the same collision rule and reach as every other move, and the move
+        table keeps its layout (one more full-layout column per extra node). At most
+        (pieces - components) bridges plus two: bounded by how the lattice breaks, not by the map.
+        Spacing 1 never adds a node (every free pixel is on the lattice).
 
     Returns:
       A :class:`Problem`. Raises :class:`ProblemError` naming any bad value, before compiling.
     """
     spacing, radius, robot_radius, n_rays, ray_range = _check_settings(
-        occupancy, spacing, radius, robot_radius, n_rays, ray_range, contact)
+        occupancy, spacing, radius, robot_radius, n_rays, ray_range, contact, nodes)
     m = occupancy
     dist = maps_lib.distance_field(m.occupied)
     inflated = maps_lib.inflate(m.occupied, robot_radius, dist)
@@ -514,22 +918,26 @@ def build_problem(
     if start_xy == goal_xy:
         raise ProblemError(f"start and goal are the same point {start_xy}")
 
-    nodes = _nodes(inflated, spacing, start_xy, goal_xy)
-    stencil = _stencil(spacing, radius)
-    nbr, valid, full_slot = _compact(*_moves(nodes, stencil, inflated, spacing, radius, contact))
+    node_set = nodes
+    labels = free_components(inflated)
+    nodes, stencil, nbr, valid, full_slot, extra_col = _host_moves(inflated, labels, spacing, radius, contact, node_set,
+                                                                   start_xy, goal_xy)
     step_len, sector, clearance = _move_terms(nodes.xy, nbr, valid, dist, robot_radius, n_rays)
     goal_dist, goal_geo, goal_slot = _goal_terms(nodes.xy, inflated, goal_xy, nbr, nodes.goal, contact)
     goal_cost = _graph_cost_to_go(nbr, step_len, nodes.goal)
     rays = _rays(m.occupied, nodes.xy, n_rays, ray_range)
+    separated = labels[start_xy[1], start_xy[0]] != labels[goal_xy[1], goal_xy[0]]
+    joined = bool(separated or _reaches(nbr, nodes.start, nodes.goal))
 
     f32, i32 = (lambda a: jnp.asarray(a, jnp.float32)), (lambda a: jnp.asarray(a, jnp.int32))
     graph = MoveGraph(
         xy=f32(nodes.xy), nbr=i32(nbr), step_len=f32(step_len), clearance=f32(clearance),
         sector=i32(sector), rays=f32(rays), goal_dist=f32(goal_dist), goal_geo=f32(goal_geo),
         goal_cost=f32(goal_cost), goal_slot=i32(goal_slot), anchor=i32(nodes.anchor), full_slot=i32(full_slot),
-        off_index=i32(stencil.off_index), start=i32(nodes.start), goal=i32(nodes.goal),
+        off_index=i32(stencil.off_index), extra_col=i32(extra_col), start=i32(nodes.start), goal=i32(nodes.goal),
         radius=f32(radius), robot_radius=f32(robot_radius),
     )
     return Problem(map=m, inflated=inflated, distance=dist, start_xy=start_xy, goal_xy=goal_xy,
                    spacing=spacing, radius=float(radius), robot_radius=float(robot_radius), graph=graph,
-                   n_lattice=nodes.n_lat, offsets=stencil.offsets, n_rays=n_rays, contact=contact)
+                   n_lattice=nodes.n_lat, offsets=stencil.offsets, n_rays=n_rays, contact=contact,
+                   nodes=node_set, n_extra=nodes.n_extra, joined=joined)
