@@ -31,14 +31,21 @@ own states only), checked for cycles. With
 non-negative weights an optimal path never revisits a node (cutting a loop out never adds turn),
 so it is also a valid colony path.
 
-Size limit: work per sweep ``n x K x K`` above ``max_work`` (default :data:`DEFAULT_MAX_WORK`, 30 M)
-is refused with a ValueError before anything compiles. A sweep costs about 5 ns per unit of work
-on 2 CPU cores and a solve takes 10-30 sweeps, so the default bounds a solve to a few seconds.
-Measured (2 shared CPU cores, after compiling; robot radius 0 on MovingAI maps): the built-in map
-at the planner's defaults (spacing 10, radius 150: n 384, K 122, 5.7 M) 0.2-0.3 s; room-32-32-4 at
-spacing 1, radius 8 (n 682, K 32, 0.7 M) 0.05 s; random-64-64-20 at spacing 2, radius 16 (n 841,
-K 46, 1.8 M) 0.17 s, at spacing 1, radius 6 (n 3270, K 86, 24 M) 1.6-3.7 s; at spacing 1,
-radius 8 (n 3270, K 114, 43 M) it takes 5-13 s and needs ``max_work`` raised.
+Size limit: work per sweep ``n x K x K`` above ``max_work`` (default :data:`DEFAULT_MAX_WORK`,
+100 M) is refused with a ValueError before anything compiles. A sweep costs about 1-2.5 ns per unit
+of work on 2 CPU cores and a solve takes 5-30 sweeps, so the default bounds a solve to a few
+seconds. Measured (2 CPU cores shared with other jobs, load average ~7, so minimum / median of 5;
+after compiling, which takes another 2-5 s; w_turn 1, w_moves 0; robot radius 0 on MovingAI maps):
+
+=================================================  =====  ===  ======  ======  ===============
+problem                                                n    K    work  sweeps  time min / med
+=================================================  =====  ===  ======  ======  ===============
+built-in map, planner defaults (spacing 10, r 150)   384  122   5.7 M       6  0.06 / 0.10 s
+room-32-32-4, spacing 1, radius 8                    682   32   0.7 M      17  0.01 / 0.04 s
+random-64-64-20, spacing 2, radius 16                841   46   1.8 M      18  0.08 / 0.11 s
+random-64-64-20, spacing 1, radius 6                3270   86  24.2 M      28  0.62 / 1.39 s
+random-64-64-20, spacing 1, radius 8                3270  114  42.5 M      23  0.83 / 1.82 s
+=================================================  =====  ===  ======  ======  ===============
 """
 from __future__ import annotations
 
@@ -56,7 +63,7 @@ from .problem import MoveGraph, Problem
 __all__ = ["PathCost", "TurnOptimumResult", "DEFAULT_MAX_WORK", "abs_turn", "path_cost", "path_cost_jnp",
            "move_theta", "turn_optimum", "check_weights", "check_size"]
 
-DEFAULT_MAX_WORK = 30_000_000
+DEFAULT_MAX_WORK = 100_000_000
 """Largest n_nodes x K x K (work per relaxation sweep) :func:`turn_optimum` accepts by default."""
 
 _BLOCK_ELEMS = 1 << 20  # floats per [block, K, K] temporary of one sweep (4 MiB)

@@ -122,16 +122,18 @@ def test_size_limit_is_checked_before_compiling(small_problem):
     with pytest.raises(ValueError, match=rf"n_nodes {n} x K {k} x K {k} = {n * k * k} .* exceeds max_work 1000"):
         tc.turn_optimum(small_problem, 1.0, 0.0, max_work=1000)
     # the default admits the built-in map at the planner's defaults (spacing 10, radius 150:
-    # n 384, K 122; test_optimum's thesis_problem), refuses a 64 x 64 map at spacing 1, radius 8
+    # n 384, K 122; test_optimum's thesis_problem) and random-64-64-20 at spacing 1, radius 8
+    # (n 3270, K 114), refuses a 128 x 128 map at spacing 1, radius 8
     assert tc.check_size(384, 122) == 384 * 122 * 122
+    assert tc.check_size(3270, 114) == 3270 * 114 * 114
     with pytest.raises(ValueError, match=f"exceeds max_work {tc.DEFAULT_MAX_WORK}"):
-        tc.check_size(3270, 114)
+        tc.check_size(13000, 114)
 
 
 def test_unreachable_goal_is_a_result():
-    occ = np.zeros((12, 12), bool)
-    occ[:, 6] = True
-    prob = problem.build_problem(maps.from_array(occ), (2, 2), (10, 10), spacing=1, radius=2, robot_radius=0)
+    occ = np.zeros((24, 24), bool)  # random_problem's shape and settings: its compiled build steps are reused
+    occ[:, 12] = True
+    prob = problem.build_problem(maps.from_array(occ), (1, 1), (22, 22), spacing=1, radius=3, robot_radius=0)
     res = tc.turn_optimum(prob, 5.0, 1.0)
     assert not res.success and res.cost == math.inf and not math.isnan(res.cost)
     assert len(res.nodes) == 0 and res.xy.shape == (0, 2) and res.n_moves == 0
