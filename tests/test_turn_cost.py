@@ -137,3 +137,21 @@ def test_unreachable_goal_is_a_result():
     res = tc.turn_optimum(prob, 5.0, 1.0)
     assert not res.success and res.cost == math.inf and not math.isnan(res.cost)
     assert len(res.nodes) == 0 and res.xy.shape == (0, 2) and res.n_moves == 0
+
+
+def test_traceable_cost_batches_and_flags_infeasible_moves(small_problem):
+    """path_cost_jnp under jit and vmap with traced weights: the host cost for a real path, inf for
+    a path with a move the graph does not have."""
+    g = small_problem.graph
+    opt = optimum.optimal_path(small_problem)
+    good = np.r_[opt.nodes, -np.ones(64 - len(opt.nodes), int)]
+    bad = good.copy()
+    xy = np.asarray(g.xy)
+    bad[1] = int(np.argmax(np.hypot(*(xy - xy[int(g.start)]).T)))  # the node farthest from the start
+    assert bad[1] not in np.asarray(g.nbr)[int(g.start)]
+    out = jax.jit(jax.vmap(tc.path_cost_jnp, in_axes=(None, 0, None, None)))(
+        g, jnp.asarray(np.stack([good, bad]), jnp.int32), jnp.float32(7.0), jnp.float32(1.5))
+    host = tc.path_cost(opt.waypoints, 7.0, 1.5)
+    assert float(out.cost[0]) == pytest.approx(host.cost, rel=1e-6) and int(out.n_moves[0]) == host.n_moves
+    assert float(out.turn[0]) == pytest.approx(host.turn, rel=1e-5)
+    assert out.cost[1] == np.inf and out.length[1] == np.inf
