@@ -19,7 +19,7 @@ import tempfile
 import threading
 import time
 
-__all__ = ["main", "build_parser", "MAX_STEPS_LIMIT", "PLOT_FORMATS", "CONTACTS"]
+__all__ = ["main", "build_parser", "MAX_STEPS_LIMIT", "PLOT_FORMATS", "CONTACTS", "REFINE_CHOICES"]
 
 #: The largest ``--max-steps`` the command line accepts. A walk without revisits never needs more
 #: moves than the lattice has nodes (minus one), and the colony's cost and memory grow with the
@@ -29,6 +29,9 @@ MAX_STEPS_LIMIT = 100_000
 #: The collision rule's contact conventions (``geometry.CONTACTS``; spelled out here so that
 #: ``--help`` does not import JAX), the default first.
 CONTACTS = ("forbidden", "allowed")
+
+#: ``--refine`` values (``planner.check_refine``): the exact shortcut, or the shortcut then the smooth pass.
+REFINE_CHOICES = ("shortcut", "continuous")
 
 #: Figure formats ``--plot`` accepts (matplotlib writers that need no LaTeX and no extra plugin).
 PLOT_FORMATS = ("png", "pdf", "svg", "svgz", "eps", "ps", "jpg", "jpeg", "tif", "tiff", "webp")
@@ -67,7 +70,9 @@ Presets: 'thesis' (the thesis's settings: 10 ants, 100 iterations, rho 0.05, alp
 The default waypoint cap is max(10, 2h + 2), h = fewest moves from start to goal.
 
 Prints one line: the length in px, the number of moves, the gap to the optimum (--optimal) and the
-compile and run times. Runs longer than a few seconds report progress on stderr.
+compile and run times. Runs longer than a few seconds report progress on stderr. With --refine the
+line gives the refined length, the colony's lattice length, and the lattice path's gap to the
+lattice optimum (the refined path is any-angle and may be shorter than that optimum).
 """
 
 
@@ -191,6 +196,14 @@ def _add_planning_args(p):
     p.add_argument("--seed", type=_seed, default=0, help="random seed, integer in [0, 2**32) (default 0)")
     p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                    help="override a colony parameter, e.g. --param alpha=2 --param q0=0.5 (repeatable)")
+    p.add_argument("--refine", nargs="?", const="continuous", choices=REFINE_CHOICES, default=None,
+                   help="after the colony, shorten its best path any-angle: 'shortcut' = exact string pulling over "
+                        "the path's vertices, points along it and the obstacle corners near it (never longer, every "
+                        "segment checked with the collision rule); 'continuous' (the default of a bare --refine) = "
+                        "the shortcut, then a smooth optax pass that trades a little length for clearance and "
+                        "smoothness, kept only when every segment passes the collision rule. length and waypoints "
+                        "are then the refined path's (points on a 1/64 px grid); lattice_length and "
+                        "lattice_waypoints keep the colony's; the gap to the optimum stays the lattice path's")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -506,7 +519,7 @@ def _plan_from_args(args, m, optimal: bool, progress: _Progress):
     progress.stage("planning (building the lattice, compiling and running the colony)")
     return plan(m, args.start, args.goal, spacing=args.spacing, radius=args.radius,
                 robot_radius=args.robot_radius, contact=args.contact or CONTACTS[0], preset=args.preset,
-                seed=args.seed, optimal=optimal,
+                seed=args.seed, optimal=optimal, refine=args.refine or False,
                 n_ants=args.ants, n_iters=args.iters, max_steps=args.max_steps, **kwargs)
 
 
@@ -572,6 +585,40 @@ def _load_waypoints(path):
     return wp, map_path, contact
 
 
+def _check_any_angle(path, m, contact) -> bool:
+    """An any-angle (refined) path checked with the exact collision rule; True when it was.
+
+    ``follow`` checks segments between waypoints rounded to pixel centres, right for lattice
+    paths; a refined path's points lie between pixel centres (on the 1/64 px grid), where rounding
+    can reject a good segment or pass a bad one. Such a path is checked here instead, exactly
+    (``geometry.segments_feasible``), on the same inflated map and with the same contact convention
+    ``follow`` would use, and ``follow`` is then told not to check again. Lattice paths and points
+    off that grid return False: ``follow`` checks them as before.
+    """
+    import numpy as np
+
+    from .following import _path_and_map, _resolve_contact
+    from .geometry import EXACT_SCALE, segments_feasible
+    from .kinematics import DiffDrive
+
+    contact = _resolve_contact(path, contact)
+    wp, _, inflated, radius_px, _ = _path_and_map(path, m, DiffDrive())
+    wp = wp[~np.isnan(wp).any(axis=1)] if wp.ndim == 2 else wp
+    if wp.ndim != 2 or len(wp) < 2 or not np.isfinite(wp).all():
+        return False  # follow names what is wrong
+    scaled = wp * EXACT_SCALE
+    if (wp == np.rint(wp)).all() or (scaled != np.rint(scaled)).any():
+        return False
+    ok = segments_feasible(inflated, wp[:-1], wp[1:], contact)
+    if not ok.all():
+        i = int(np.nonzero(~ok)[0][0])
+        rule = "" if contact == "forbidden" else " (contact allowed: it crosses a blocked square or squeezes between two)"
+        raise _UsageError(f"waypoint segment {i} from {wp[i].tolist()} to {wp[i + 1].tolist()} px crosses an obstacle "
+                          f"of the map inflated by the robot radius ({radius_px:g} px){rule} or leaves the map; pass "
+                          "--allow-collisions to follow it anyway")
+    return True
+
+
 def _cmd_follow(args) -> int:
     from . import PursuitParams
     from . import maps as maps_lib
@@ -607,9 +654,10 @@ def _cmd_follow(args) -> int:
                     if not args.quiet:
                         print(f"nothing to follow: {path.reason}")
                     return 0
+            allow = args.allow_collisions or _check_any_angle(path, m, contact)
             progress.stage("following the path (compiling and running the rollout)")
             res = follow(path, m, params=params, dt=args.dt, horizon=args.horizon, mode=args.mode,
-                         integrator=args.integrator, allow_collisions=args.allow_collisions, contact=contact)
+                         integrator=args.integrator, allow_collisions=allow, contact=contact)
     except (_UsageError, maps_lib.MapError, ProblemError, ValueError) as err:
         print(f"fuzzy-acs follow: error: {err}", file=sys.stderr)
         return 2

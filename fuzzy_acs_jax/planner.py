@@ -28,8 +28,12 @@ from .optimum import OptimumResult, fewest_moves, optimal_path
 from .params import ColonyConfig, Params
 from .presets import get_preset
 from .problem import Problem, ProblemError, build_problem, check_contact
+from .refine import RefineResult, refine_path
 
-__all__ = ["PlanResult", "plan", "plan_problem"]
+__all__ = ["PlanResult", "plan", "plan_problem", "REFINE_MODES"]
+
+#: ``refine=`` values: off, the exact shortcut only, shortcut then the smooth pass (True = "continuous").
+REFINE_MODES = (False, "shortcut", "continuous", True)
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -39,14 +43,20 @@ class PlanResult:
     Attributes:
       success: a path start -> goal was found.
       reason: why not (empty on success).
-      length: pixels (inf when no path).
-      waypoints: float [m, 2] (x, y) pixels, start first, goal last (empty when no path).
+      length: pixels (inf when no path); the refined path's with ``refine``.
+      waypoints: float [m, 2] (x, y) pixels, start first, goal last (empty when no path); the
+        refined path's with ``refine`` (any-angle: points on the 1/64 px grid, not lattice points).
       optimal_length: the exact lattice optimum (None unless asked for; inf if unreachable).
       optimum: the :class:`optimum.OptimumResult` when asked for.
       colony: the raw :class:`colony.ColonyResult` (None when the goal is unreachable).
       problem, params, config, seed: what was run.
       timing: seconds: ``load_s``, ``build_s``, ``preset_s``, ``optimum_s`` (or
-        ``reachability_s``), ``compile_s``, ``run_s``, ``total_s`` (see :func:`plan`).
+        ``reachability_s``), ``compile_s``, ``run_s``, ``refine_s`` (with ``refine``), ``total_s``
+        (see :func:`plan`).
+      lattice_length, lattice_waypoints: the colony's own lattice path. Without ``refine`` they
+        are ``length`` and ``waypoints`` themselves (one convention: always the colony's path).
+      refined: the :class:`refine.RefineResult` with ``refine`` (its ``method`` says which step made
+        the path: ``"continuous"``, ``"shortcut"`` or ``"none"``), else None.
     """
 
     success: bool
@@ -62,13 +72,29 @@ class PlanResult:
     seed: int
     preset: str
     timing: dict
+    lattice_length: float | None = None
+    lattice_waypoints: np.ndarray | None = None
+    refined: RefineResult | None = None
+
+    def __post_init__(self):
+        if self.lattice_length is None:
+            object.__setattr__(self, "lattice_length", self.length)
+        if self.lattice_waypoints is None:
+            object.__setattr__(self, "lattice_waypoints", self.waypoints)
+
+    @property
+    def refine(self) -> str | None:
+        """What made ``waypoints``: the refinement's method, or None without ``refine``."""
+        return None if self.refined is None else self.refined.method
 
     @property
     def gap_percent(self) -> float | None:
-        """Length above the optimum, percent (None when either is unknown)."""
+        """The colony's *lattice* path above the lattice optimum, percent (None when either is
+        unknown). Both on the same graph; a refined path is any-angle and may be shorter than the
+        lattice optimum, so the gap always uses ``lattice_length``."""
         if self.optimal_length is None or not (self.success and math.isfinite(self.optimal_length)):
             return None
-        return (self.length / self.optimal_length - 1.0) * 100.0
+        return (self.lattice_length / self.optimal_length - 1.0) * 100.0
 
     @property
     def cost_history(self) -> np.ndarray:
@@ -80,9 +106,15 @@ class PlanResult:
         timing = f"compile {t.get('compile_s', 0):.2f} s, run {t.get('run_s', 0) * 1e3:.1f} ms"
         if not self.success:
             return f"no path: {self.reason} ({timing})"
-        line = f"length {self.length:.4f} px, {len(self.waypoints) - 1} moves"
+        if self.refined is None:
+            line = f"length {self.length:.4f} px, {len(self.waypoints) - 1} moves"
+        else:
+            timing += f", refine {t.get('refine_s', 0) * 1e3:.1f} ms"
+            line = (f"length {self.length:.4f} px ({self.refine}; {len(self.waypoints) - 1} segments), "
+                    f"lattice path {self.lattice_length:.4f} px, {len(self.lattice_waypoints) - 1} moves")
         if self.gap_percent is not None:
-            line += f", optimum {self.optimal_length:.4f} px (gap {self.gap_percent:.3f} %)"
+            which = "" if self.refined is None else "lattice path's "
+            line += f", lattice optimum {self.optimal_length:.4f} px ({which}gap {self.gap_percent:.3f} %)"
         return line + f" ({timing})"
 
     def to_json(self) -> dict:
@@ -93,6 +125,14 @@ class PlanResult:
             "reason": self.reason,
             "length": finite_or_none(self.length) if self.success else None,
             "waypoints": np.asarray(self.waypoints).round(6).tolist(),
+            "lattice_length": finite_or_none(self.lattice_length) if self.success else None,
+            "lattice_waypoints": np.asarray(self.lattice_waypoints).round(6).tolist(),
+            "refine": self.refine,
+            "refine_info": None if self.refined is None else {
+                "method": self.refined.method, "shortcut_length": self.refined.shortcut_length,
+                "continuous_length": self.refined.continuous_length, "rejected": self.refined.rejected,
+                "valid": self.refined.valid, "n_candidates": self.refined.n_candidates,
+                "passes": self.refined.passes},
             "cost_history": hist,
             "iter_best_history": [] if col is None else [finite_or_none(v) for v in np.asarray(col.iter_best_history)],
             "n_paths": [] if col is None else np.asarray(col.n_paths).tolist(),
@@ -162,12 +202,24 @@ def _run_colony(problem: Problem, params: Params, config: ColonyConfig, key, pro
     return out
 
 
+def check_refine(refine) -> str | None:
+    """The refinement mode of ``refine=`` (None = off), or ValueError naming the allowed values."""
+    if refine is False or refine is None:
+        return None
+    if refine is True:
+        return "continuous"
+    if isinstance(refine, str) and refine in ("shortcut", "continuous"):
+        return refine
+    raise ValueError(f"refine must be False, True, 'shortcut' or 'continuous', got {refine!r}")
+
+
 def plan_problem(problem: Problem, params: Params, config: ColonyConfig, *, seed: int = 0,
                  optimal: bool = False, preset: str = "custom",
-                 progress: Callable[[str], None] | None = None) -> PlanResult:
+                 progress: Callable[[str], None] | None = None, refine=False) -> PlanResult:
     """Runs one colony on a built problem; see :func:`plan`."""
     if not isinstance(params, Params) or not isinstance(config, ColonyConfig):
         raise ValueError("params and config must be a fuzzy_acs_jax.Params and ColonyConfig")
+    mode = check_refine(refine)
     seed = check_seed(seed)
     check_problem_fits(problem.n_nodes, config)
     report = progress or (lambda text: None)
@@ -203,9 +255,18 @@ def plan_problem(problem: Problem, params: Params, config: ColonyConfig, *, seed
         h = fewest_moves(problem) if h is None else h
         reason = (f"no ant reached the goal within max_steps={config.max_steps} moves "
                   f"(the goal is reachable in {h} moves; raise --max-steps or --iters)")
-    return PlanResult(success, reason, float(out.best_length) if success else math.inf, waypoints,
-                      None if opt is None else opt.length, opt, out, problem, params, config, int(seed),
-                      preset, timing)
+    length = float(out.best_length) if success else math.inf
+    lattice = dict(lattice_length=length, lattice_waypoints=waypoints)
+    refined = None
+    if success and mode is not None:
+        report("refining the path (any-angle shortcut" + (", smooth pass)" if mode == "continuous" else ")"))
+        t = time.perf_counter()
+        refined = refine_path(problem, waypoints, continuous=mode == "continuous")
+        timing["refine_s"] = time.perf_counter() - t
+        if refined.method != "none":  # "none": the colony's path and its own (float32) length stay
+            waypoints, length = refined.xy, refined.length
+    return PlanResult(success, reason, length, waypoints, None if opt is None else opt.length, opt, out, problem,
+                      params, config, int(seed), preset, timing, refined=refined, **lattice)
 
 
 def plan(
@@ -224,6 +285,7 @@ def plan(
     n_iters: int | None = None,
     max_steps: int | None = None,
     progress: Callable[[str], None] | None = None,
+    refine=False,
     **param_overrides,
 ) -> PlanResult:
     """Plans a path with a named preset.
@@ -246,13 +308,20 @@ def plan(
         n_nodes - 1 moves a walk without revisits can make).
       progress: ``f(text)`` told what is being done; a long colony run then reports every tenth
         of its iterations (same results).
+      refine: refine the colony's best path after the run (:func:`refine.refine_path`): False
+        (default), ``"shortcut"`` (exact any-angle string pulling), ``"continuous"`` or True (the
+        shortcut, then the smooth optax pass, taken only when it passes the exact collision rule).
+        ``length`` and ``waypoints`` are then the refined path's; ``lattice_length`` and
+        ``lattice_waypoints`` keep the colony's; ``gap_percent`` stays the lattice path's.
       **param_overrides: any :class:`Params` field, e.g. ``alpha=2.0``.
 
     Returns:
       :class:`PlanResult`; ``timing`` holds ``load_s``, ``build_s``, ``preset_s``, ``optimum_s``
-      or ``reachability_s``, ``compile_s``, ``run_s`` and ``total_s`` (seconds).
+      or ``reachability_s``, ``compile_s``, ``run_s``, ``refine_s`` (with ``refine``) and
+      ``total_s`` (seconds).
     """
     check_contact(contact, "plan", error=ProblemError)  # before the map is loaded
+    check_refine(refine)
     report = progress or (lambda text: None)
     t0 = time.perf_counter()
     report("loading the map")
@@ -281,7 +350,8 @@ def plan(
     changes = {k: v for k, v in (("n_ants", n_ants), ("n_iters", n_iters), ("max_steps", max_steps)) if v is not None}
     config = pre.config.replace(**changes)
     t3 = time.perf_counter()
-    res = plan_problem(prob, params, config, seed=seed, optimal=optimal, preset=preset, progress=progress)
+    res = plan_problem(prob, params, config, seed=seed, optimal=optimal, preset=preset, progress=progress,
+                       refine=refine)
     res.timing.update(load_s=t1 - t0, build_s=t2 - t1, preset_s=t3 - t2, total_s=time.perf_counter() - t0)
     return res
 

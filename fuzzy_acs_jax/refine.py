@@ -219,9 +219,7 @@ def _candidates(problem, xy: np.ndarray, step: float | None, near: float, corner
     pts, s, kind = np.concatenate(pts), np.concatenate(s), np.concatenate(kind)
     order = np.lexsort((kind, s))  # by arc length; a vertex first on a tie
     pts, kind = pts[order], kind[order]
-    vert = np.nonzero(kind == 0)[0]
-    # drop exact duplicates of a neighbour (a corner on a vertex, say): keep the first
-    return pts, vert
+    return pts, np.nonzero(kind == 0)[0]
 
 
 def _shortest_chain(problem, pts: np.ndarray, vert: np.ndarray):
@@ -261,9 +259,11 @@ def shortcut(problem, xy, *, step: float = 1.0, near: float | None = None, corne
       problem: a :class:`problem.Problem` (its ``inflated`` map, ``distance``, ``robot_radius``
         and ``contact``).
       xy: f [m, 2] a collision-free path (pixels on the 1/EXACT_SCALE grid), start first.
-      step: candidates every <= ``step`` px along each segment, px > 0.
-      near: only candidates within this clearance (px, beyond the robot radius) of an obstacle,
-        and corners within this distance of the path; default ``max(3, problem.spacing)``.
+      step: candidates every <= ``step`` px along each segment (px > 0; None: none), in the first
+        pass; later passes use the vertices and corners only (the path then bends at corners).
+      near: corners within this distance (px) of the path; default ``max(3, problem.spacing)``.
+        Points along the segments are kept within this clearance (px beyond the robot radius) of
+        an obstacle, within :data:`POINT_CLEARANCE` when corners are used.
       corners: also the convex obstacle corners near the path (:func:`convex_corners`).
       max_passes: passes at most (each on the previous output, while it gets shorter).
       checked: ``xy`` went through :func:`check_path` already.
