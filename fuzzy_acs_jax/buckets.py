@@ -88,8 +88,8 @@ def _pad_host(graph: MoveGraph, shape) -> dict:
         rays=_pad(g.rays, n, None, 0.0), goal_dist=_pad(g.goal_dist, n, None, 0.0),
         goal_geo=_pad(g.goal_geo, n, None, 0.0), goal_cost=_pad(g.goal_cost, n, None, 0.0),
         goal_slot=_pad(g.goal_slot, n, None, -1), anchor=_pad(g.anchor, n, None, 0), full_slot=full,
-        off_index=off_index, extra_col=_pad(g.extra_col, n, None, -1), start=np.asarray(g.start), goal=np.asarray(g.goal), radius=np.asarray(g.radius),
-        robot_radius=np.asarray(g.robot_radius))
+        off_index=off_index, extra_col=_pad(g.extra_col, n, None, -1), start=np.asarray(g.start),
+        goal=np.asarray(g.goal), radius=np.asarray(g.radius), robot_radius=np.asarray(g.robot_radius))
 
 
 def pad_graph(graph: MoveGraph, shape: tuple[int, int, int, int]) -> MoveGraph:

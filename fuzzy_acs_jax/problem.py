@@ -30,7 +30,8 @@ from .geometry import (CONTACTS, _cast_rays, _feasible_offsets, _feasible_pairs,
 from .validation import check_int, check_range
 
 __all__ = ["ProblemError", "MoveGraph", "Problem", "build_problem", "CONTACTS", "NODE_SETS", "check_contact",
-           "check_nodes", "free_components", "segment_cells", "segment_contacts", "segment_feasible", "stencil_offsets", "wavefront"]
+           "check_nodes", "free_components", "segment_cells", "segment_contacts", "segment_feasible", "stencil_offsets",
+           "wavefront"]
 
 #: The node sets of :func:`build_problem`, the default first. ``"lattice"``: the free lattice points
 #: (and an off-lattice start and goal). ``"connected"``: those plus extra off-lattice nodes on
@@ -133,11 +134,11 @@ class Problem:
       contact: the collision rule's contact convention, ``"forbidden"`` or ``"allowed"``
         (:data:`geometry.CONTACTS`); a follower checks the path with the same one.
       nodes: the node set (:data:`NODE_SETS`).
-      n_extra: number of extra nodes (``nodes="connected"``), the last ``n_extra`` node indices.
-      joined: within the free-space component of the start (4-connected free pixels of the inflated
-        map, the components of both contact conventions), whether every lattice node and the
-        goal (when it lies there) are joined to the start through moves; None for ``"lattice"``
-        (not computed).
+      n_extra: number of extra nodes (``nodes="connected"`` / ``"bridged"``), the last ``n_extra``
+        node indices.
+      joined: the moves lead from the start to the goal, or the free space itself separates them
+        (:func:`free_components`); False means the node set misses a passage the map has (try
+        ``nodes="connected"``).
     """
 
     map: maps_lib.OccupancyMap
@@ -155,7 +156,7 @@ class Problem:
     contact: str = "forbidden"
     nodes: str = "lattice"
     n_extra: int = 0
-    joined: bool | None = None
+    joined: bool = True
 
     @property
     def n_nodes(self) -> int:
@@ -180,7 +181,7 @@ class Problem:
             "width": self.map.width, "height": self.map.height,
             "start": list(self.start_xy), "goal": list(self.goal_xy), "spacing": self.spacing,
             "radius": self.radius, "robot_radius": self.robot_radius, "contact": self.contact,
-            "nodes": self.nodes, "n_nodes": self.n_nodes, "n_extra": self.n_extra,
+            "nodes": self.nodes, "n_nodes": self.n_nodes, "n_extra": self.n_extra, "joined": self.joined,
             "n_stencil": int(len(stencil_offsets(self.spacing, self.radius))), "n_slots": self.n_slots,
             "n_moves": int((nbr >= 0).sum()),
         }
@@ -653,11 +654,14 @@ def _connected_moves(nodes: _Nodes, stencil: _Stencil, inflated: np.ndarray, lab
     pad = _pad_for(radius, spacing)
     free_pad = _padded_free(inflated, pad)
     lattice_ok = _lattice_moves(nodes, stencil, free_pad, pad, spacing, contact)
+    if spacing == 1:  # every free pixel is a node and every unit step a move: nothing to add
+        return _moves(nodes, stencil, inflated, spacing, radius, contact, lattice_ok), nodes
     pixels = _pixel_graph(inflated, contact, diagonal=radius * radius >= 2.0)
     extra = _join_lattice(nodes, stencil, lattice_ok, inflated, pixels, free_pad, pad, radius, contact)
     nodes = _with_extras(nodes, extra, spacing)
     full = _moves(nodes, stencil, inflated, spacing, radius, contact, lattice_ok)
-    more = [p for p in _attach_ends(nodes, *full, labels, pixels, free_pad, pad, radius, contact) if p not in set(extra)]
+    have = set(extra)
+    more = [p for p in _attach_ends(nodes, *full, labels, pixels, free_pad, pad, radius, contact) if p not in have]
     if more:
         extra = extra + more
         nodes = _with_extras(nodes, extra, spacing)
@@ -901,7 +905,13 @@ def build_problem(
         moves are tested with the same collision rule and reach as every other move, and the move
         table keeps its layout (one more full-layout column per extra node). At most
         (pieces - components) bridges plus two: bounded by how the lattice breaks, not by the map.
-        Spacing 1 never adds a node (every free pixel is on the lattice).
+        Spacing 1 never adds a node (every free pixel is on the lattice). ``"bridged"``: as
+        ``"connected"``, then for shorter paths a greedy geodesic spanner over the geodesic Voronoi
+        regions of all nodes: the gap between two nodes whose regions touch gets a bridge when the
+        moves so far need more than :data:`BRIDGE_STRETCH` times the geodesic through it (at most
+        one per touching pair; several times the nodes of ``"connected"`` where the lattice breaks
+        up, much shorter optima). ``Problem.joined`` says whether the moves lead from the start to
+        the goal wherever the free space does (every node set).
 
     Returns:
       A :class:`Problem`. Raises :class:`ProblemError` naming any bad value, before compiling.

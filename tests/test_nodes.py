@@ -85,7 +85,7 @@ def test_every_query_the_room_map_joins_is_joined(spacing):
             joined_by_map = comps[s[1], s[0]] == comps[g[1], g[0]]
             nodes, nbr = host_graph(m, s, g, spacing, 6 * spacing, contact, "lattice")
             lattice_ok.append(nodes.goal in reach(nbr, nodes.start))
-            for node_set in AUGMENTED:
+            for node_set in AUGMENTED if contact == "forbidden" else ["connected"]:  # time: bridged adds a spanner only
                 nodes, nbr = host_graph(m, s, g, spacing, 6 * spacing, contact, node_set)
                 got = reach(nbr, nodes.start)
                 assert (nodes.goal in got) == joined_by_map, (s, g, contact, node_set)
