@@ -1,0 +1,188 @@
+"""Any-angle refinement against the any-angle optimum: AR0500SR and Milan_1_1024 with Anya's lengths.
+
+For each map, ``--queries`` of the 200 benchmark queries (rows at evenly spaced positions of the
+result files, 0-based: ``round(linspace(0, 199, n))``), the GPPC rule (``contact="allowed"``),
+a point robot (robot radius 0), and each lattice spacing asked for:
+
+1. build the lattice problem (radius ``--radius-factor`` x spacing) and its exact lattice optimum
+   (``optimum.optimal_path``);
+2. put the query's ends where Anya has them: Anya's points are pixel *corners* (cell (x, y) is the
+   square [x, x+1] x [y, y+1]), ours are pixel centres (pixel (x, y) is [x - 1/2, x + 1/2] x ...),
+   so Anya's start (sx, sy) is our (sx - 1/2, sy - 1/2). The path refined is
+   ``corner -> lattice optimum -> corner`` (a half-diagonal stub inside the free end pixel at each
+   end): it joins Anya's own points, so ``length / anya >= 1`` exactly, and a ratio of 1 is the
+   any-angle optimum itself;
+3. ``refine.refine_path(..., continuous=False)`` (the exact shortcut) on it.
+
+Reported per map and spacing: the ratio to Anya of the lattice path (with the stubs) and of the
+refined path (median, p90, max), the refinement's wall time per query (median, p90), and, from the
+result files, Theta*'s ratio and its time column (microseconds, as the benchmark writes it) and
+Anya's ``runt_micro``. The queries are the first ``--queries`` rows of a fixed permutation (numpy seed 0)
+whose corner ends can be joined: our rule refuses any segment through a pixel corner where two
+diagonally touching pixels are blocked, its own endpoints included, so a query that starts or ends
+in such a (concave) corner is passed over (counted in the table).
+
+Run: ``python experiments/refine_anyangle.py`` (32 queries per map and spacing; about 15 minutes on
+2 busy cores: building the lattice problem, its wavefront above all, is the slow part, 10+ s per
+Milan query) or ``--small`` (8 queries, AR0500SR spacing 2, Milan spacing 4; a few minutes).
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import os
+import platform
+import sys
+import time
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.dirname(HERE))
+
+import jax  # noqa: E402
+
+from fuzzy_acs_jax import maps, problem  # noqa: E402
+from fuzzy_acs_jax.optimum import optimal_path  # noqa: E402
+from fuzzy_acs_jax.geometry import segments_feasible  # noqa: E402
+from fuzzy_acs_jax.refine import path_length, refine_path  # noqa: E402
+
+_distance_field = maps.distance_field
+_cache = {}
+
+
+def _cached_distance_field(occupied, *a, **k):
+    """maps.distance_field, once per map (build_problem computes it for every query; 4 s on Milan)."""
+    key = (occupied.shape, hash(np.packbits(occupied).tobytes()))
+    if key not in _cache:
+        _cache[key] = _distance_field(occupied, *a, **k)
+    return _cache[key].copy()
+
+
+maps.distance_field = _cached_distance_field  # the same values, computed once
+
+MAPS = {"AR0500SR": "AR0500SR.map", "Milan_1_1024": "Milan_1_1024.map"}
+
+
+def read_queries(folder: str, name: str):
+    """[(start, goal, anya length, anya us, theta* length, theta* time)] for the 200 queries."""
+    out = []
+    with open(os.path.join(folder, f"anya_{name}_result.csv")) as fh:
+        for row in csv.DictReader(fh, delimiter=";"):
+            s = tuple(int(v) for v in row["start"].strip("()").split(","))
+            g = tuple(int(v) for v in row["target"].strip("()").split(","))
+            out.append([s, g, float(row["length"]), float(row["runt_micro"]), None, None])
+    path = os.path.join(folder, f"theta_star_{name}_result.csv")
+    if os.path.exists(path):
+        with open(path) as fh:
+            for row in csv.DictReader(fh):
+                i = int(row["Index"])
+                if i < len(out):
+                    out[i][4], out[i][5] = float(row["length"]), float(row["time"])
+    return out
+
+
+def stub_ok(occupied, query) -> bool:
+    """Both half-diagonal stubs (Anya's corner -> our pixel centre) pass the exact rule."""
+    (sx, sy), (gx, gy) = query[0], query[1]
+    p = np.array([[sx - 0.5, sy - 0.5], [gx - 0.5, gy - 0.5]])
+    return bool(segments_feasible(occupied, p, np.array([[sx, sy], [gx, gy]], np.float64), "allowed").all())
+
+
+def pick(occupied, queries, n: int):
+    """The first n queries, in the order of a fixed permutation of the rows (numpy seed 0), whose
+    stubs are valid; and the rows skipped on the way (their corner end is a concave or squeeze
+    corner of the obstacles: our rule refuses a segment through such a corner, endpoints included)."""
+    order = np.random.default_rng(0).permutation(len(queries)).tolist()
+    rows, skipped = [], []
+    for i in order:
+        if len(rows) == n:
+            break
+        (rows if stub_ok(occupied, queries[i]) else skipped).append(i)
+    return sorted(rows), skipped
+
+
+def run_one(m, query, spacing: int, radius: float):
+    (sx, sy), (gx, gy), anya = query[0], query[1], query[2]
+    prob = problem.build_problem(m, (sx, sy), (gx, gy), spacing=spacing, radius=radius, robot_radius=0, n_rays=8,
+                                 contact="allowed")
+    opt = optimal_path(prob)
+    if not opt.success:
+        return None, "lattice: unreachable"
+    xy = np.concatenate([[[sx - 0.5, sy - 0.5]], np.asarray(opt.waypoints, np.float64), [[gx - 0.5, gy - 0.5]]])
+    try:
+        t = time.perf_counter()
+        res = refine_path(prob, xy, continuous=False)
+        dt = time.perf_counter() - t
+    except ValueError as err:  # a stub at a squeeze corner
+        return None, f"stub: {err}"
+    return {"lattice": path_length(xy) / anya, "refined": res.length / anya, "time_s": dt,
+            "n_candidates": res.n_candidates, "passes": res.passes, "valid": res.valid}, ""
+
+
+def q(values, p):
+    return float(np.percentile(np.asarray(values, np.float64), p)) if len(values) else float("nan")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--maps", default=os.path.normpath(os.path.join(HERE, "..", "..", "shared", "maps", "anyangle")),
+                    help="folder with the maps and the Anya / Theta* result files (default ../shared/maps/anyangle)")
+    ap.add_argument("--queries", type=int, default=32, help="queries per map, evenly spaced of the 200 (default 32)")
+    ap.add_argument("--spacing-ar", default="1,2", help="AR0500SR lattice spacings (default 1,2)")
+    ap.add_argument("--spacing-milan", default="4", help="Milan_1_1024 lattice spacings (default 4)")
+    ap.add_argument("--radius-factor", type=float, default=4.0, help="reach radius = this x spacing (default 4)")
+    ap.add_argument("--small", action="store_true", help="8 queries, AR0500SR spacing 2, Milan spacing 4")
+    args = ap.parse_args(argv)
+    if args.small:
+        args.queries, args.spacing_ar, args.spacing_milan = 8, "2", "4"
+    if not os.path.isdir(args.maps):
+        print(f"no map folder {args.maps!r}", file=sys.stderr)
+        return 2
+    dev = jax.devices()[0]
+    print(f"device: {dev.platform} ({getattr(dev, 'device_kind', '?')}), {os.cpu_count()} CPU cores; jax "
+          f"{jax.__version__}, numpy {np.__version__}; python {platform.python_version()}")
+    print()
+    print("| map | spacing | radius | queries | lattice / Anya median | p90 | refined / Anya median | p90 | max "
+          "| refine time median (ms) | p90 (ms) | candidates (median) | Theta* / Anya median | Theta* time median (us) "
+          "| Anya time median (us) | skipped |")
+    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|")
+    for name, spacings in (("AR0500SR", args.spacing_ar), ("Milan_1_1024", args.spacing_milan)):
+        if not spacings:
+            continue
+        m = maps.load_map(os.path.join(args.maps, MAPS[name]))
+        queries = read_queries(args.maps, name)
+        rows, passed_over = pick(m.occupied, queries, args.queries)
+        print(f"  {name}: rows {rows}; passed over (corner end refused by the rule): {passed_over}", file=sys.stderr)
+        for spacing in (int(s) for s in spacings.split(",")):
+            radius = args.radius_factor * spacing
+            got, skipped = [], []
+            for i in rows:
+                r, why = run_one(m, queries[i], spacing, radius)
+                if r is None:
+                    skipped.append(f"{i}: {why[:60]}")
+                    continue
+                assert r["valid"] and r["refined"] >= 1 - 1e-9, (name, i, r)
+                got.append((i, r))
+            lat = [r["lattice"] for _, r in got]
+            ref = [r["refined"] for _, r in got]
+            tms = [1e3 * r["time_s"] for _, r in got]
+            cand = [r["n_candidates"] for _, r in got]
+            th = [queries[i][4] / queries[i][2] for i, _ in got if queries[i][4] is not None]
+            th_t = [queries[i][5] for i, _ in got if queries[i][5] is not None]
+            an_t = [queries[i][3] for i, _ in got]
+            print(f"| {name} | {spacing} | {radius:g} | {len(got)} (+{len(passed_over)} passed over) | {q(lat, 50):.4f} | {q(lat, 90):.4f} "
+                  f"| {q(ref, 50):.5f} | {q(ref, 90):.5f} | {max(ref) if ref else float('nan'):.5f} "
+                  f"| {q(tms, 50):.1f} | {q(tms, 90):.1f} | {q(cand, 50):.0f} "
+                  f"| {q(th, 50):.5f} | {q(th_t, 50):.0f} | {q(an_t, 50):.0f} | {len(skipped)} |", flush=True)
+            for s in skipped:
+                print(f"  skipped {name} spacing {spacing} query {s}", file=sys.stderr)
+    print()
+    print("Ratios are lengths over Anya's optimum between the same corner points; the lattice path includes "
+          "the two half-diagonal stubs from Anya's corners to the pixel centres. Refinement: "
+          "refine.refine_path(continuous=False), the exact shortcut; its time excludes building the lattice.")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
