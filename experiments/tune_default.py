@@ -7,6 +7,11 @@ and the band exponent beta2 (traced Params axes), reporting the gap to the exact
 
 * the built-in map (thesis start and goal, spacing 10, radius 150, robot radius 10), ``--seeds``
   seeds from ``--seed-base`` (32: seeds 1000 .. 1031; quality.py uses seeds 0 .. 63 there);
+* generated 512 x 512 random maps, 20 % single-pixel obstacles (``maps.random_map``, map seeds
+  100, 101, 102; quality.py reports seeds 0, 1, 2), quality.py's two far queries per map, spacing
+  4, radius 32, point robot, ``--seeds-gen`` seeds from ``--seed-base`` (2: 1000, 1001), over a
+  grid of the goal term's metric (graph / wavefront: static axes) and form (excess / ratio), q0
+  and beta3 (``--no-generated`` skips it: about 6 minutes);
 * the shared maps (``../shared/maps``: arena, random-32-32-20, Berlin_0_256, AR0500SR, with
   quality.py's spacing, radius and point robot), ``--queries`` scenario rows per map x
   ``--seeds-maps`` seeds from ``--seed-base`` (2 x 8: seeds 1000 .. 1007). The tuning rows are
@@ -50,6 +55,11 @@ QUALITY = runpy.run_path(os.path.join(HERE, "quality.py"))  # its CASES, rows an
 QUALITY_QUERIES = 4  # quality.py's default --queries
 GRID = {"variant": ["acs1997", "thesis"], "q0": [0.0, 0.5, 0.9], "beta3": [2.0, 4.0, 8.0], "beta2": [0.0, 1.0]}
 DEFAULT = {"variant": "acs1997", "q0": 0.5, "beta3": 8.0, "beta2": 1.0}  # the preset's values
+# generated 512 x 512 random maps (issue 8): the goal term's metric and form, q0, beta3
+GEN_GRID = {"goal_metric": ["graph", "wavefront"], "goal_form": ["excess", "ratio"], "q0": [0.5, 0.9],
+            "beta3": [4.0, 8.0]}
+GEN_DEFAULT = {"goal_metric": "graph", "goal_form": "excess", "q0": 0.5, "beta3": 8.0}
+GEN_MAP_SEEDS = (100, 101, 102)  # quality.py reports map seeds 0, 1, 2
 
 
 def tuning_rows(n_rows: int, k: int) -> list[int]:
@@ -80,6 +90,8 @@ def main():
     ap.add_argument("--maps", default=QUALITY["SHARED"], help="folder of the shared benchmark maps")
     ap.add_argument("--small", action="store_true", help="one value per traced axis, both variants, the built-in "
                     "map only (the test suite's smoke run)")
+    ap.add_argument("--seeds-gen", type=int, default=2, help="seeds per query on the generated maps (default 2)")
+    ap.add_argument("--no-generated", action="store_true", help="skip the generated 512 x 512 maps")
     ap.add_argument("--iters", type=int, default=None, help="iterations per colony (default: the preset's)")
     ap.add_argument("--out", default=None, help="keep the study folders here (default: a temporary folder)")
     args = ap.parse_args()
@@ -120,6 +132,18 @@ def main():
             for label, q in labelled:
                 sc = os.path.basename(q.scen)
                 used.append(f"{label}: scenario rows {', '.join(map(str, q.scen_rows))} of {sc}")
+        gen = None
+        if not args.small and not args.no_generated:
+            labelled = QUALITY["generated_queries"](root, GEN_MAP_SEEDS, 4, 32.0)
+            spec = StudySpec(name="tune-generated", preset="default", seeds=seeds[:args.seeds_gen], grid=GEN_GRID,
+                             config=config, queries=[q for _, q in labelled])
+            df_g = run(spec, root)
+            compiles += df_g.attrs["study"]["compiles"]
+            gaxes = list(GEN_GRID)
+            gen = summarize(df_g, by=gaxes).set_index(gaxes)
+            gen["mean_gap"] = df_g["gap_percent"].fillna(float("inf")).groupby([df_g[a] for a in gaxes]).mean()
+            gen = gen.sort_values(["success", "median_gap", "mean_gap"], ascending=[False, True, True], kind="stable")
+            gen_queries = [f"{label} {q.start} -> {q.goal}" for label, q in labelled]
     wall = time.perf_counter() - t0
 
     v = versions()
@@ -135,7 +159,22 @@ def main():
     else:
         why = "--small" if args.small else "--queries 0" if args.queries == 0 else f"not found at {args.maps}"
         print(f"* shared maps: skipped ({why})")
+    if gen is not None:
+        print(f"* generated maps: {'; '.join(gen_queries)}; seeds {QUALITY['seed_text'](seeds[:args.seeds_gen])}")
     print()
+    if gen is not None:
+        print("### Generated 512 x 512 random maps (spacing 4, radius 32; ranked by success, median gap, mean gap)")
+        print()
+        print("| rank | goal_metric | goal_form | q0 | beta3 | success | median gap % | mean gap % | p90 % | optimal |")
+        print("|---|---|---|---|---|---|---|---|---|---|")
+        gkey = tuple(GEN_DEFAULT[a] for a in GEN_GRID)
+        for i, (key, r) in enumerate(gen.iterrows(), 1):
+            d = dict(zip(GEN_GRID, key))
+            mark = " (default)" if key == gkey else ""
+            print(f"| {i}{mark} | {d['goal_metric']} | {d['goal_form']} | {d['q0']:g} | {d['beta3']:g} | "
+                  f"{r['success']:.0%} | {r['median_gap']:.3f} | {r['mean_gap']:.3f} | {r['p90_gap']:.3f} | "
+                  f"{r['optimal']:.0%} |")
+        print()
     print("### Built-in map")
     print()
     print("| variant | q0 | beta3 | beta2 | median gap % | p90 % | optimal | s |")

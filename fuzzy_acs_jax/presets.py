@@ -5,7 +5,7 @@ A preset is a function of the problem, because some values are length scales of 
 deposit Q, textbook tau0) and the default waypoint cap follows the problem. Nothing is derived
 silently later: :func:`get_preset` returns concrete :class:`Params` and :class:`ColonyConfig`.
 
-Default waypoint cap (``max_steps``): ``max(10, 2 h + 2)`` where h is the fewest moves from start
+Default waypoint cap (``max_steps``): ``max(10, 2 h + 2)`` (``4 h + 4`` under the turn-aware cost) where h is the fewest moves from start
 to goal on the move graph (:func:`optimum.fewest_moves`; 10 when unreachable), and never more than
 the n_nodes - 1 moves a walk without revisits can make. Long paths on large maps stay possible,
 and the walk loop stops early when every ant is done, so a generous cap costs little. The
@@ -16,7 +16,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 from .optimum import fewest_moves
-from .params import ColonyConfig, Params
+from .params import COSTS, ColonyConfig, Params
 from .problem import Problem
 
 __all__ = ["Preset", "PRESETS", "get_preset", "default_max_steps"]
@@ -31,11 +31,12 @@ class Preset(NamedTuple):
     notes: str
 
 
-def default_max_steps(problem: Problem, h: int | None = None) -> int:
-    """The waypoint cap rule: ``max(10, 2 h + 2)``, h = fewest moves start -> goal (computed
-    when not given; None = unreachable)."""
+def default_max_steps(problem: Problem, h: int | None = None, cost: str = "length") -> int:
+    """The waypoint cap rule: ``max(10, 2 h + 2)`` (``max(10, 4 h + 4)`` under ``cost="turn"``),
+    h = fewest moves start -> goal (computed when not given; None = unreachable)."""
     h = fewest_moves(problem) if h is None else h
-    return _fit(10 if h is None else max(10, 2 * h + 2), problem)
+    k = 4 if cost == "turn" else 2
+    return _fit(10 if h is None else max(10, k * h + k), problem)
 
 
 def _fit(cap: int, problem: Problem | None) -> int:
@@ -43,8 +44,16 @@ def _fit(cap: int, problem: Problem | None) -> int:
     return cap if problem is None else max(1, min(cap, problem.n_nodes - 1))
 
 
-def get_preset(name: str, problem: Problem | None = None) -> Preset:
+def get_preset(name: str, problem: Problem | None = None, cost: str = "length") -> Preset:
     """Concrete settings of a named preset for ``problem`` (needed by all but ``thesis``).
+
+    ``cost="turn"`` (the turn-aware cost of the thesis's future work 5.2.1, ``ColonyConfig.cost``)
+    gives the preset's settings for that cost: every preset sets ``cost="turn"``; the default cap
+    rule doubles (``max(10, 4 h + 4)``: a path that turns less takes more, shorter moves round
+    obstacles; at ``2 h + 2`` 5 of 8 colonies on room-32-32-4 found no path); ``default`` also
+    takes alpha = 2, beta3 = 3 and rho = xi = 0.2 (tuned on map_queries seed 1 of room-32-32-4
+    and random-64-64-20 and a built-in query (60, 240) -> (300, 60), seeds 1000 .. 1015, apart
+    from quality.py's turn rows). Set the weights with ``params.replace(w_turn=..., w_moves=...)``.
 
     * ``thesis``: NOTES.md section 1.7 and 3: 10 ants, 100 iterations, rho = 0.05, alpha = 2,
       beta1 = beta2 = 1, tau0 = 1 (the appendix code), local update with rho (xi = rho),
@@ -54,12 +63,17 @@ def get_preset(name: str, problem: Problem | None = None) -> Preset:
       puts the best trail *below* tau0, so evaporation and local updates, not the deposit, steer
       the colony; kept literal because that is what the thesis's formulas say (NOTES.md section 3
       "deposit scale").
-    * ``default``: chosen by ``experiments/tune_default.py`` on the built-in map and
-      ``experiments/quality.py`` on the benchmark maps (see README): textbook ACS update
-      (acs1997), the length-aware goal term ``1 / (l_ij + h(j))`` with the obstacle-aware
-      wavefront h (with the straight-line h, ants on the maze-like AR0500SR queries almost never
-      reached the goal: 0-9 % of ants, half the runs without any path), band weights, the
-      drop/move local search, q0 = 0.5, tau0 = 1 / (h L) with L the straight-line distance.
+    * ``default``: chosen by ``experiments/tune_default.py`` on its tuning set (the built-in map,
+      the shared benchmark maps and generated 512 x 512 random maps, seeds and queries apart from
+      ``experiments/quality.py``'s; see README): textbook ACS update (acs1997), the goal term in
+      its ``excess`` form on the move graph's exact cost-to-go (``goal_metric="graph"``: the
+      wavefront h joins places the move graph does not, and the ratio form ``1 / (l + h)`` goes
+      flat on large maps, where no ant of 10 x 100 arrived on 512 x 512 random maps), beta3 = 8,
+      band weights, the drop/move local search, q0 = 0.5, tau0 = 1 / (h L) with L the
+      straight-line distance, and the backtracking walk (``dead_end="backtrack"``: an ant at a
+      dead end steps back instead of failing) with the cap rule above and a step budget of
+      ``BACKTRACK_BUDGET`` (4) x the cap. An ant fails only when the cap or the budget cuts its
+      depth-first search; a colony fails only when every ant of every iteration does.
     * ``acs1997``: Dorigo & Gambardella 1997 (alpha = 1, beta = 2 on the goal term, rho = xi = 0.1,
       q0 = 0.9, tau0 = 1 / (h L) with L the straight-line distance).
     * ``mmas``: Stuetzle & Hoos 2000 (alpha = 1, rho = 0.02, q0 = 0, p_best = 0.05, trails start
@@ -67,6 +81,19 @@ def get_preset(name: str, problem: Problem | None = None) -> Preset:
     """
     if name not in PRESETS:
         raise ValueError(f"preset must be one of {PRESETS}, got {name!r}")
+    if cost not in COSTS:
+        raise ValueError(f"cost must be one of {COSTS}, got {cost!r}")
+    pre = _preset(name, problem, cost)
+    if cost == "length":
+        return pre
+    config = pre.config.replace(cost=cost)
+    params = pre.params
+    if name == "default":
+        params = params.replace(alpha=2.0, beta3=3.0, rho=0.2, xi=0.2)
+    return pre._replace(params=params, config=config, notes=pre.notes + "; turn-aware cost")
+
+
+def _preset(name: str, problem: Problem | None, cost: str) -> Preset:
     if name == "thesis":
         params = Params(alpha=2.0, beta1=1.0, beta2=1.0, beta3=0.0, rho=0.05, xi=0.05, q0=0.9, tau0=1.0,
                         c1=0.5, c2=0.5, deposit_q=1.0, eta_floor=0.0)
@@ -77,15 +104,15 @@ def get_preset(name: str, problem: Problem | None = None) -> Preset:
         raise ValueError(f"preset {name!r} depends on the problem: pass problem=")
     length = max(problem.straight_line(), 1.0)
     h = fewest_moves(problem)  # one relaxation serves the cap and tau0
-    cap = default_max_steps(problem, h)
+    cap = default_max_steps(problem, h, cost)
     hops = max(h or 1, 1)
     if name == "default":
         params = Params(alpha=1.0, beta1=0.0, beta2=1.0, beta3=8.0, rho=0.1, xi=0.1, q0=0.5,
                         tau0=1.0 / (hops * length), c1=0.5, c2=0.5, deposit_q=1.0)
         config = ColonyConfig(n_ants=10, n_iters=100, max_steps=cap, variant="acs1997", membership="linear",
-                              polar="band", goal_metric="wavefront", goal_when_visible=True,
-                              local_search="drop_move", ls_passes=2)
-        return Preset(name, params, config, "tuned on the built-in map (experiments/tune_default.py)")
+                              polar="band", goal_metric="graph", goal_form="excess", goal_when_visible=True,
+                              local_search="drop_move", ls_passes=2, dead_end="backtrack")
+        return Preset(name, params, config, "tuned by experiments/tune_default.py (built-in, shared and generated maps)")
     if name == "acs1997":
         params = Params(alpha=1.0, beta1=0.0, beta2=0.0, beta3=2.0, rho=0.1, xi=0.1, q0=0.9,
                         tau0=1.0 / (hops * length), deposit_q=1.0)

@@ -79,6 +79,9 @@ def solve_numpy(problem: Problem, params: Params, config: ColonyConfig, seed: in
     """
     if not isinstance(params, Params) or not isinstance(config, ColonyConfig):
         raise ValueError("params and config must be a fuzzy_acs_jax.Params and ColonyConfig")
+    if config.cost != "length":
+        raise NotImplementedError("reference_numpy covers cost='length' only; the turn-aware colony is checked "
+                                  "against turn_cost.path_cost and turn_cost.turn_optimum (tests/test_goal_turn.py)")
     if config.local_search != "none":
         raise ValueError("the NumPy reference has no local search; use local_search='none'")
     g = jax.device_get(problem.graph)

@@ -277,7 +277,7 @@ class _Runner:
 def _rows(study: ResolvedStudy, bucket: Bucket, tids, out) -> dict:
     best_xy, length, success, n_moves, hist, n_paths, arrived = out
     cols: dict = {k: [] for k in ("trial", "query", "map", "scen_row", "start_x", "start_y", "goal_x", "goal_y",
-                                  "spacing", "radius", "robot_radius", "contact")}
+                                  "spacing", "radius", "robot_radius", "contact", "nodes")}
     for a in study.axes:
         cols[a] = []
     extra = {k: [] for k in ("seed", "success", "reason", "length", "optimal_length", "gap_percent", "n_moves",
@@ -308,7 +308,7 @@ def _rows(study: ResolvedStudy, bucket: Bucket, tids, out) -> dict:
         for k, v in (("trial", tid), ("query", qi), ("map", q.map), ("scen_row", -1 if q.scen_row is None else q.scen_row),
                      ("start_x", float(q.start[0])), ("start_y", float(q.start[1])), ("goal_x", float(q.goal[0])),
                      ("goal_y", float(q.goal[1])), ("spacing", q.spacing), ("radius", q.radius),
-                     ("robot_radius", q.robot_radius), ("contact", q.contact), ("seed", study.seeds[s]), ("success", ok), ("reason", reason),
+                     ("robot_radius", q.robot_radius), ("contact", q.contact), ("nodes", q.nodes), ("seed", study.seeds[s]), ("success", ok), ("reason", reason),
                      ("length", L), ("optimal_length", opt), ("gap_percent", gap), ("n_moves", m if ok else 0),
                      ("best_iteration", int(np.argmax(h == h[-1])) + 1 if ok else -1),
                      ("waypoints", np.asarray(best_xy[i][: m + 1], np.float64).tolist() if ok else []),
@@ -331,7 +331,7 @@ def _schema(study: ResolvedStudy):
     f64, i64 = pa.float64(), pa.int64()
     fields = [("trial", i64), ("query", i64), ("map", pa.string()), ("scen_row", i64), ("start_x", f64),
               ("start_y", f64), ("goal_x", f64), ("goal_y", f64), ("spacing", i64), ("radius", f64),
-              ("robot_radius", f64), ("contact", pa.string())]
+              ("robot_radius", f64), ("contact", pa.string()), ("nodes", pa.string())]
     for a in study.axes:
         if a in PARAM_RANGES:
             fields.append((a, f64))

@@ -47,7 +47,7 @@ STREAMS = ("common", "independent")
 MAX_SEEDS = 1_000_000
 
 _TOP_KEYS = ("name", "preset", "seeds", "optimal", "streams", "history", "config", "grid", "query")
-_QUERY_KEYS = ("map", "start", "goal", "spacing", "radius", "robot_radius", "contact", "scen", "scen_rows",
+_QUERY_KEYS = ("map", "start", "goal", "spacing", "radius", "robot_radius", "contact", "nodes", "scen", "scen_rows",
                "scen_buckets")
 _CONFIG_FIELDS = tuple(f.name for f in dataclasses.fields(ColonyConfig))
 
@@ -69,6 +69,8 @@ class Query:
       robot_radius: pixels; default as ``fuzzy-acs plan`` (20 cm on metric maps, 0 on grids).
       contact: the collision convention, ``"forbidden"`` (a move may not touch a blocked square)
         or ``"allowed"`` (the any-angle benchmarks' rule); see ``problem.build_problem``.
+      nodes: the node set, ``"lattice"``, ``"connected"`` or ``"bridged"`` (extra nodes where the
+        lattice misses narrow passages; see ``problem.build_problem``).
       scen: a MovingAI ``.scen`` file; with ``scen_rows`` (0-based rows) or ``scen_buckets``
         (every row of those buckets).
     """
@@ -80,6 +82,7 @@ class Query:
     radius: float = 150.0
     robot_radius: float | None = None
     contact: str = "forbidden"
+    nodes: str = "lattice"
     scen: str | None = None
     scen_rows: tuple | None = None
     scen_buckets: tuple | None = None
@@ -183,6 +186,7 @@ class ResolvedQuery:
     radius: float
     robot_radius: float
     contact: str
+    nodes: str
     scen_row: int | None
     problem: Problem
     params: Params           # the preset's values on this problem (tau0 is a length scale)
@@ -192,7 +196,8 @@ class ResolvedQuery:
     def to_json(self) -> dict:
         return {"map": self.map, "map_sha256": self.map_sha256, "start": list(self.start),
                 "goal": list(self.goal), "spacing": self.spacing, "radius": self.radius,
-                "robot_radius": self.robot_radius, "contact": self.contact, "scen_row": self.scen_row}
+                "robot_radius": self.robot_radius, "contact": self.contact, "nodes": self.nodes,
+                "scen_row": self.scen_row}
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -397,6 +402,10 @@ def resolve(spec: StudySpec, *, progress=None) -> ResolvedStudy:
     seeds = _seeds(spec, err)
     overrides = _config_overrides(spec, err)
     axes, static_axes = _grid(spec, err)
+    if overrides.get("cost", "length") != "length" or "cost" in spec.grid:
+        key = "config.cost" if "cost" in overrides else "grid.cost"
+        raise err(key, "studies plan under cost = 'length' only: the rows' gap is to the length optimum "
+                       "(the turn-aware optimum is turn_cost.turn_optimum; see experiments/quality.py --parts turn)")
     if not spec.queries:
         raise err("query", "at least one query is required")
     resolved = []
@@ -415,7 +424,7 @@ def resolve(spec: StudySpec, *, progress=None) -> ResolvedStudy:
                 progress(f"building query {len(resolved)}: {os.path.basename(path)} {start} -> {goal}")
             try:
                 prob = build_problem(m, start, goal, spacing=spacing, radius=radius, robot_radius=rr,
-                                     contact=q.contact)
+                                     contact=q.contact, nodes=q.nodes)
             except (ProblemError, ValueError) as e:
                 raise err(where, str(e)) from None
             pre = get_preset(spec.preset, prob)
@@ -432,7 +441,7 @@ def resolve(spec: StudySpec, *, progress=None) -> ResolvedStudy:
             resolved.append(ResolvedQuery(
                 index=len(resolved), map=path, map_sha256=digest, start=tuple(_plain(v) for v in start),
                 goal=tuple(_plain(v) for v in goal), spacing=int(spacing), radius=radius, robot_radius=float(rr),
-                contact=q.contact,
+                contact=q.contact, nodes=q.nodes,
                 scen_row=row, problem=prob, params=pre.params, config=config,
                 optimal_length=None if opt is None else float(opt)))
     points = tuple(itertools.product(*[tuple(spec.grid[a]) for a in axes]))

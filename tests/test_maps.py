@@ -158,3 +158,37 @@ def test_movingai_rejects_a_grid_that_differs_from_its_header(tmp_path, height, 
     with pytest.raises(maps.MapError, match=match) as err:
         maps.load_map(path)
     assert path in str(err.value)
+
+
+def test_generated_maps_are_reproducible_and_what_they_say(tmp_path):
+    from scipy import ndimage
+
+    r = maps.random_map(64, 48, 0.2, seed=3)
+    assert r.occupied.shape == (64, 48) and r.source == "random-64x48-0.2-seed3"
+    np.testing.assert_array_equal(r.occupied, np.random.default_rng(3).random((64, 48)) < 0.2)
+    assert not np.array_equal(r.occupied, maps.random_map(64, 48, 0.2, seed=4).occupied)
+    back = maps.load_movingai(maps.save_movingai(str(tmp_path / "r.map"), r))
+    np.testing.assert_array_equal(back.occupied, r.occupied)
+    m = maps.maze_map(43, 43, corridor=2, seed=1)
+    np.testing.assert_array_equal(m.occupied, maps.maze_map(43, 43, corridor=2, seed=1).occupied)
+    assert m.occupied[0].all() and m.occupied[:, 0].all()  # walled
+    _, n_comp = ndimage.label(~m.occupied)
+    assert n_comp == 1  # every cell reachable
+    # a perfect maze: the cells (2 x 2 squares on a pitch of 3) and the carved walls between them
+    # form a tree (cells - 1 openings)
+    cells = (~m.occupied[1::3, 1::3])[:14, :14]
+    open_h = ~m.occupied[1:43:3, 3:42:3][:14, :13]  # wall pixels between horizontal neighbours
+    open_v = ~m.occupied[3:42:3, 1:43:3][:13, :14]
+    assert cells.all() and open_h.sum() + open_v.sum() == cells.size - 1
+
+
+@pytest.mark.parametrize("call, match", [
+    (lambda: maps.random_map(0, 10, 0.2, 0), "height must be an integer in"),
+    (lambda: maps.random_map(10, 10, 1.0, 0), r"density must be in \[0, 1\)"),
+    (lambda: maps.random_map(10, 10, 0.2, -1), "seed must be an integer"),
+    (lambda: maps.maze_map(10, 10, 0, 0), "corridor must be an integer >= 1"),
+    (lambda: maps.maze_map(3, 3, 4, 0), "holds no 4-pixel cell"),
+])
+def test_generated_maps_bad_input(call, match):
+    with pytest.raises(maps.MapError, match=match):
+        call()

@@ -197,6 +197,8 @@ def test_independent_streams_fold_in_the_trial_id(ref, tmp_path):
     ('name = "x"\n[[query]]\nmap = "builtin"\nspacing = 0\n', r"query\[0\]\.spacing: must be an integer >= 1"),
     ('name = "x"\n[[query]]\nmap = "builtin"\ncolour = 1\n', r"query\[0\]\.colour: unknown key"),
     ('name = "x"\n[[query]]\nmap = "builtin"\ncontact = "touch"\n', r"query\[0\]: .*contact must be one of"),
+    ('name = "x"\n[[query]]\nmap = "builtin"\nnodes = "dense"\n', r"query\[0\]: .*nodes must be one of"),
+    ('name = "x"\n[config]\ncost = "turn"\n[[query]]\nmap = "builtin"\n', r"config\.cost: studies plan under cost = 'length'"),
     ('name = "x"\npreset = "fast"\n[[query]]\nmap = "builtin"\n', r"preset: must be one of"),
     ('name = "x"\n', r"query: at least one"),
 ])
