@@ -182,6 +182,16 @@ def _add_planning_args(p):
                         "touching ones or run along an edge two share. follow checks the path with the "
                         "convention it was planned with (with --waypoints: the plan file's; 'forbidden' for a "
                         "file that names none)")
+    p.add_argument("--nodes", choices=("lattice", "connected", "bridged"), default="lattice",
+                   help="node set: 'lattice' (default: the free lattice points, start and goal); 'connected': "
+                        "plus the fewest extra nodes that join the lattice wherever the free space is joined "
+                        "(one-cell doors at coarse spacing); 'bridged': plus nodes where the lattice's detours are "
+                        "long (shorter paths, more nodes). Extra nodes use the same collision rule")
+    p.add_argument("--cost", choices=("length", "turn"), default="length",
+                   help="what the colony minimises: 'length' (default, px) or 'turn': length + w_turn x (sum of "
+                        "heading changes, rad) + w_moves x moves (thesis future work 5.2.1); set the weights with "
+                        "--param w_turn=PX_PER_RAD --param w_moves=PX; with --optimal the exact turn-aware optimum "
+                        "(lifted graph, size-limited) is computed too and the gap is under that cost")
     p.add_argument("--threshold", type=_fraction("--threshold"), default=0.5,
                    help="image maps only (PNG/PGM/BMP; ignored for YAML, .map and matrix maps): a pixel darker "
                         "than this fraction of white is an obstacle, in (0, 1] (default 0.5)")
@@ -191,8 +201,8 @@ def _add_planning_args(p):
     p.add_argument("--iters", type=_positive_int("--iters"), help="iterations, >= 1 (preset: 100)")
     p.add_argument("--max-steps", type=_int_in("--max-steps", 1, MAX_STEPS_LIMIT,
                                                 " (a path never needs more moves than the lattice has nodes)"),
-                   help=f"waypoint cap: moves per ant, 1 to {MAX_STEPS_LIMIT} (preset rule: max(10, 2h + 2); "
-                        "thesis: 10)")
+                   help=f"waypoint cap: moves per ant, 1 to {MAX_STEPS_LIMIT} (preset rule: max(10, 2h + 2), "
+                        "max(10, 4h + 4) with --cost turn; thesis: 10)")
     p.add_argument("--seed", type=_seed, default=0, help="random seed, integer in [0, 2**32) (default 0)")
     p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                    help="override a colony parameter, e.g. --param alpha=2 --param q0=0.5 (repeatable)")
@@ -518,7 +528,8 @@ def _plan_from_args(args, m, optimal: bool, progress: _Progress):
     kwargs["progress"] = progress.stage
     progress.stage("planning (building the lattice, compiling and running the colony)")
     return plan(m, args.start, args.goal, spacing=args.spacing, radius=args.radius,
-                robot_radius=args.robot_radius, contact=args.contact or CONTACTS[0], preset=args.preset,
+                robot_radius=args.robot_radius, contact=args.contact or CONTACTS[0], nodes=args.nodes,
+                cost=args.cost, preset=args.preset,
                 seed=args.seed, optimal=optimal, refine=args.refine or False,
                 n_ants=args.ants, n_iters=args.iters, max_steps=args.max_steps, **kwargs)
 

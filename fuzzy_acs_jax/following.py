@@ -204,13 +204,23 @@ def pad_path(waypoints, max_waypoints: int) -> tuple[np.ndarray, np.ndarray]:
 
 def check_segments(waypoints_px, inflated: np.ndarray, radius_px: float, contact: str = "forbidden") -> None:
     """Raises ``ValueError`` naming the first waypoint segment that breaks the planner's collision
-    rule (``problem.segment_feasible``, with the contact convention ``contact``) on ``inflated``;
-    waypoints are rounded to the nearest pixel."""
+    rule (with the contact convention ``contact``) on ``inflated``.
+
+    Waypoints are snapped to the 1/64 px grid on which the rule is exact (lattice points are
+    integers; refined any-angle points lie on that grid, :mod:`fuzzy_acs_jax.refine`), which also
+    undoes a metres round trip's rounding; integer paths use ``problem.segment_feasible``, others
+    ``geometry.segments_feasible``."""
+    from .geometry import EXACT_SCALE, segments_feasible
+
     problem.check_contact(contact, "check_segments")
-    pts = np.rint(np.asarray(waypoints_px, dtype=np.float64)).astype(np.int64)
+    snapped = np.rint(np.asarray(waypoints_px, dtype=np.float64) * EXACT_SCALE) / EXACT_SCALE
+    pts = np.rint(snapped).astype(np.int64)
+    exact = None if np.all(snapped == pts) else segments_feasible(inflated, snapped[:-1], snapped[1:], contact)
     for i in range(len(pts) - 1):
         p, q = (int(pts[i, 0]), int(pts[i, 1])), (int(pts[i + 1, 0]), int(pts[i + 1, 1]))
-        if not problem.segment_feasible(inflated, p, q, contact):
+        if exact is not None:
+            p, q = tuple(float(v) for v in snapped[i]), tuple(float(v) for v in snapped[i + 1])
+        if not (problem.segment_feasible(inflated, p, q, contact) if exact is None else bool(exact[i])):
             rule = "" if contact == "forbidden" else " (contact allowed: it crosses a blocked square or squeezes " \
                 "between two)"
             raise ValueError(

@@ -27,8 +27,10 @@ from .colony import ColonyResult, check_problem_fits, check_seed, make_solver
 from .optimum import OptimumResult, fewest_moves, optimal_path
 from .params import ColonyConfig, Params
 from .presets import get_preset
-from .problem import Problem, ProblemError, build_problem, check_contact
+from .params import COSTS
+from .problem import Problem, ProblemError, build_problem, check_contact, check_nodes
 from .refine import RefineResult, refine_path
+from .turn_cost import TurnOptimumResult, path_cost, turn_optimum
 
 __all__ = ["PlanResult", "plan", "plan_problem", "REFINE_MODES"]
 
@@ -57,6 +59,11 @@ class PlanResult:
         are ``length`` and ``waypoints`` themselves (one convention: always the colony's path).
       refined: the :class:`refine.RefineResult` with ``refine`` (its ``method`` says which step made
         the path: ``"continuous"``, ``"shortcut"`` or ``"none"``), else None.
+      cost: the colony's objective for its lattice path: its length under ``config.cost ==
+        "length"``, the turn-aware cost (:func:`turn_cost.path_cost`) under ``"turn"``.
+      optimal_cost: the exact optimum of that objective on the lattice (``optimal_length``, or
+        :func:`turn_cost.turn_optimum`'s cost), None unless ``optimal``.
+      turn_optimum: the :class:`turn_cost.TurnOptimumResult` under ``"turn"`` with ``optimal``.
     """
 
     success: bool
@@ -75,12 +82,19 @@ class PlanResult:
     lattice_length: float | None = None
     lattice_waypoints: np.ndarray | None = None
     refined: RefineResult | None = None
+    cost: float | None = None
+    optimal_cost: float | None = None
+    turn_optimum: TurnOptimumResult | None = None
 
     def __post_init__(self):
         if self.lattice_length is None:
             object.__setattr__(self, "lattice_length", self.length)
         if self.lattice_waypoints is None:
             object.__setattr__(self, "lattice_waypoints", self.waypoints)
+        if self.cost is None:
+            object.__setattr__(self, "cost", self.lattice_length)
+        if self.optimal_cost is None and self.config.cost == "length":
+            object.__setattr__(self, "optimal_cost", self.optimal_length)
 
     @property
     def refine(self) -> str | None:
@@ -89,12 +103,12 @@ class PlanResult:
 
     @property
     def gap_percent(self) -> float | None:
-        """The colony's *lattice* path above the lattice optimum, percent (None when either is
-        unknown). Both on the same graph; a refined path is any-angle and may be shorter than the
+        """The colony's *lattice* path above the lattice optimum, percent, under the cost the colony
+        optimised (``cost`` / ``optimal_cost``; None when either is unknown). Both on the same graph; a refined path is any-angle and may be shorter than the
         lattice optimum, so the gap always uses ``lattice_length``."""
-        if self.optimal_length is None or not (self.success and math.isfinite(self.optimal_length)):
+        if self.optimal_cost is None or not (self.success and math.isfinite(self.optimal_cost)):
             return None
-        return (self.lattice_length / self.optimal_length - 1.0) * 100.0
+        return (self.cost / self.optimal_cost - 1.0) * 100.0
 
     @property
     def cost_history(self) -> np.ndarray:
@@ -112,9 +126,14 @@ class PlanResult:
             timing += f", refine {t.get('refine_s', 0) * 1e3:.1f} ms"
             line = (f"length {self.length:.4f} px ({self.refine}; {len(self.waypoints) - 1} segments), "
                     f"lattice path {self.lattice_length:.4f} px, {len(self.lattice_waypoints) - 1} moves")
+        if self.config.cost == "turn":
+            line += (f", turn-aware cost {self.cost:.4f} (w_turn {float(self.params.w_turn):g} px/rad, "
+                     f"w_moves {float(self.params.w_moves):g} px/move)")
         if self.gap_percent is not None:
             which = "" if self.refined is None else "lattice path's "
-            line += f", lattice optimum {self.optimal_length:.4f} px ({which}gap {self.gap_percent:.3f} %)"
+            what = ("lattice optimum" if self.config.cost == "length"
+                    else "turn-aware lattice optimum")
+            line += f", {what} {self.optimal_cost:.4f} ({which}gap {self.gap_percent:.3f} %)"
         return line + f" ({timing})"
 
     def to_json(self) -> dict:
@@ -138,6 +157,9 @@ class PlanResult:
             "n_paths": [] if col is None else np.asarray(col.n_paths).tolist(),
             "optimal_length": None if self.optimal_length is None else finite_or_none(self.optimal_length),
             "optimal_waypoints": None if self.optimum is None else np.asarray(self.optimum.waypoints).tolist(),
+            "cost_kind": self.config.cost,
+            "cost": finite_or_none(self.cost) if self.success else None,
+            "optimal_cost": None if self.optimal_cost is None else finite_or_none(self.optimal_cost),
             "gap_percent": self.gap_percent,
             "seed": self.seed,
             "preset": self.preset,
@@ -226,9 +248,13 @@ def plan_problem(problem: Problem, params: Params, config: ColonyConfig, *, seed
     timing = {}
     opt, h = None, None
     t = time.perf_counter()
+    t_opt = None
     if optimal:
         report("computing the exact optimum")
         opt = optimal_path(problem)
+        if config.cost == "turn" and opt.success:
+            report("computing the exact turn-aware optimum (lifted graph)")
+            t_opt = turn_optimum(problem, float(params.w_turn), float(params.w_moves))
         timing["optimum_s"] = time.perf_counter() - t
         reachable = opt.success
     else:
@@ -240,9 +266,14 @@ def plan_problem(problem: Problem, params: Params, config: ColonyConfig, *, seed
         reason = (f"the goal {problem.goal_xy} cannot be reached from {problem.start_xy}: no sequence of "
                   f"collision-free moves (spacing {problem.spacing} px, radius {problem.radius:g} px, "
                   f"robot radius {problem.robot_radius:g} px"
-                  f"{'' if problem.contact == 'forbidden' else ', contact ' + problem.contact}) joins them")
+                  f"{'' if problem.contact == 'forbidden' else ', contact ' + problem.contact}"
+                  f"{'' if problem.nodes == 'lattice' else ', nodes ' + problem.nodes}) joins them")
+        if not problem.joined:
+            reason += ("; the free space does join them: the lattice misses a narrow passage "
+                       "(nodes='connected' / --nodes connected adds nodes there)")
         return PlanResult(False, reason, math.inf, empty, math.inf if optimal else None, opt, None, problem,
-                          params, config, int(seed), preset, timing)
+                          params, config, int(seed), preset, timing,
+                          optimal_cost=math.inf if optimal else None)
     report("compiling and running the colony")
     out = jax.device_get(_run_colony(problem, params, config, jax.random.key(int(seed)), progress, timing))
     success = bool(out.success)
@@ -256,6 +287,9 @@ def plan_problem(problem: Problem, params: Params, config: ColonyConfig, *, seed
         reason = (f"no ant reached the goal within max_steps={config.max_steps} moves "
                   f"(the goal is reachable in {h} moves; raise --max-steps or --iters)")
     length = float(out.best_length) if success else math.inf
+    cost = length
+    if success and config.cost == "turn":  # the colony's best_length is the turn-aware cost
+        length = path_cost(waypoints).length
     lattice = dict(lattice_length=length, lattice_waypoints=waypoints)
     refined = None
     if success and mode is not None:
@@ -265,8 +299,10 @@ def plan_problem(problem: Problem, params: Params, config: ColonyConfig, *, seed
         timing["refine_s"] = time.perf_counter() - t
         if refined.method != "none":  # "none": the colony's path and its own (float32) length stay
             waypoints, length = refined.xy, refined.length
+    optimal_cost = None if opt is None else (opt.length if t_opt is None else t_opt.cost)
     return PlanResult(success, reason, length, waypoints, None if opt is None else opt.length, opt, out, problem,
-                      params, config, int(seed), preset, timing, refined=refined, **lattice)
+                      params, config, int(seed), preset, timing, refined=refined, cost=cost,
+                      optimal_cost=optimal_cost, turn_optimum=t_opt, **lattice)
 
 
 def plan(
@@ -278,6 +314,8 @@ def plan(
     radius: float = 150.0,
     robot_radius: float | None = None,
     contact: str = "forbidden",
+    nodes: str = "lattice",
+    cost: str = "length",
     preset: str = "default",
     seed: int = 0,
     optimal: bool = False,
@@ -301,7 +339,15 @@ def plan(
         touch a blocked pixel's square) or ``"allowed"`` (the any-angle benchmarks' rule: touching
         blocked squares' edges and corners is allowed, squeezing between two blocked squares is
         not); see :func:`problem.build_problem`.
-      preset: ``thesis``, ``default``, ``acs1997`` or ``mmas``.
+      nodes: the node set: ``"lattice"`` (default), ``"connected"`` (extra nodes where the lattice
+        misses a narrow passage the free space has, e.g. one-cell doors at coarse spacing) or
+        ``"bridged"`` (also where the lattice's detours are long); see :func:`problem.build_problem`.
+      cost: the colony's objective: ``"length"`` (default) or ``"turn"`` (length + w_turn x turn +
+        w_moves x moves, thesis future work 5.2.1; give ``w_turn=`` / ``w_moves=``; with
+        ``optimal`` the exact turn-aware optimum is computed too, within
+        :data:`turn_cost.DEFAULT_MAX_WORK`).
+      preset: ``thesis``, ``default``, ``acs1997`` or ``mmas`` (each in its ``cost`` version:
+        :func:`presets.get_preset`).
       seed: integer >= 0.
       optimal: also compute the exact lattice optimum (and the gap).
       n_ants, n_iters, max_steps: override the preset's static settings (max_steps at most the
@@ -321,7 +367,10 @@ def plan(
       ``total_s`` (seconds).
     """
     check_contact(contact, "plan", error=ProblemError)  # before the map is loaded
+    check_nodes(nodes, "plan")
     check_refine(refine)
+    if cost not in COSTS:
+        raise ValueError(f"plan cost must be one of {', '.join(repr(c) for c in COSTS)}, got {cost!r}")
     report = progress or (lambda text: None)
     t0 = time.perf_counter()
     report("loading the map")
@@ -339,13 +388,17 @@ def plan(
         except (TypeError, ValueError):
             raise ValueError(f"parameter {k} must be a number, got {v!r}") from None
     Params().replace(**values)  # names and ranges, by Params' own checks, before the lattice is built
+    weighted = [k for k in ("w_turn", "w_moves") if values.get(k, 0.0) != 0.0]
+    if weighted and cost != "turn":
+        raise ValueError(f"{' and '.join(weighted)} {'act' if len(weighted) > 1 else 'acts'} only under the turn-aware cost: pass cost='turn' (--cost turn)")
     if robot_radius is None:
         robot_radius = default_robot_radius(m)
     t1 = time.perf_counter()
     report("building the lattice and the moves")
-    prob = build_problem(m, start, goal, spacing=spacing, radius=radius, robot_radius=robot_radius, contact=contact)
+    prob = build_problem(m, start, goal, spacing=spacing, radius=radius, robot_radius=robot_radius, contact=contact,
+                         nodes=nodes)
     t2 = time.perf_counter()
-    pre = get_preset(preset, prob)
+    pre = get_preset(preset, prob, cost=cost)
     params = pre.params.replace(**values)
     changes = {k: v for k, v in (("n_ants", n_ants), ("n_iters", n_iters), ("max_steps", max_steps)) if v is not None}
     config = pre.config.replace(**changes)

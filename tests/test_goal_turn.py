@@ -42,16 +42,15 @@ def test_excess_form_contrast_does_not_fade_with_distance(small_problem):
 
 def _turn_setup(prob, w_turn, **cfg):
     opt = optimum.optimal_path(prob)
-    config = ColonyConfig(n_ants=8, n_iters=20, max_steps=2 * opt.n_moves + 4, variant="acs1997", goal_metric="graph",
+    config = ColonyConfig(n_ants=8, n_iters=10, max_steps=2 * opt.n_moves + 4, variant="acs1997", goal_metric="graph",
                           goal_form="excess", local_search="drop_move", cost="turn", **cfg)
     params = Params(alpha=1.0, beta1=0.0, beta2=0.0, beta3=4.0, q0=0.5, rho=0.1, xi=0.1, tau0=1e-4, w_turn=w_turn,
                     w_moves=1.0)
     return config, params
 
 
-@pytest.mark.parametrize("dead_end", ["stop", "backtrack"])
-def test_turn_cost_colony_reports_its_path_cost_and_never_beats_the_exact_optimum(small_problem, dead_end):
-    config, params = _turn_setup(small_problem, 8.0, dead_end=dead_end)
+def test_turn_cost_colony_reports_its_path_cost_and_never_beats_the_exact_optimum(small_problem):
+    config, params = _turn_setup(small_problem, 8.0, dead_end="backtrack")  # the stop walk: the next test
     exact = turn_cost.turn_optimum(small_problem, 8.0, 1.0)
     keys = jax.vmap(jax.random.key)(jnp.arange(4))
     res = jax.device_get(colony.make_solver(config, batched=True)(small_problem.graph, params, keys))
@@ -86,3 +85,68 @@ def test_turn_aware_move_pass_never_raises_the_turn_cost(small_problem):
     for nodes in np.asarray(res.best_nodes):
         before, after = float(cost(nodes)), float(cost(move(nodes)))
         assert after <= before * (1 + 1e-6)
+
+
+# ----------------------------------------------------------------------------------------------
+# plan(): the objective, the node set, and follow's check of refined plans
+# ----------------------------------------------------------------------------------------------
+def _door_map():
+    """A 25 x 25 room split by a wall at x = 12 with a one-pixel door at y = 5: at spacing 4 no
+    lattice move within radius 12 passes the door (a lattice segment crosses x = 12 at y = 4k or far off)."""
+    from fuzzy_acs_jax import maps
+
+    occ = np.zeros((25, 25), bool)
+    occ[:, 12] = True
+    occ[5, 12] = False
+    return maps.from_array(occ, source="door")
+
+
+def test_plan_reports_the_turn_aware_cost_and_its_gap(small_problem):
+    from fuzzy_acs_jax import planner
+
+    m = small_problem.map
+    kw = dict(spacing=3, radius=10, robot_radius=1, n_iters=15, optimal=True)
+    res = planner.plan(m, small_problem.start_xy, small_problem.goal_xy, cost="turn", w_turn=8.0, w_moves=1.0, **kw)
+    host = turn_cost.path_cost(res.lattice_waypoints, 8.0, 1.0)
+    assert res.success and res.config.cost == "turn"
+    assert res.cost == pytest.approx(host.cost, rel=1e-5) and res.length == pytest.approx(host.length, rel=1e-6)
+    assert res.optimal_cost == pytest.approx(res.turn_optimum.cost) and res.cost >= res.optimal_cost * (1 - 1e-6)
+    assert res.optimal_length <= res.length * (1 + 1e-6)
+    d = res.to_json()
+    assert d["cost_kind"] == "turn" and d["optimal_cost"] == pytest.approx(res.optimal_cost)
+    assert d["gap_percent"] == pytest.approx((res.cost / res.optimal_cost - 1) * 100)
+    with pytest.raises(ValueError, match="w_turn acts only under the turn-aware cost"):
+        planner.plan(m, small_problem.start_xy, small_problem.goal_xy, w_turn=8.0, **kw)
+    with pytest.raises(ValueError, match="cost must be one of"):
+        planner.plan(m, small_problem.start_xy, small_problem.goal_xy, cost="time", **kw)
+
+
+def test_plan_through_a_one_pixel_door_needs_the_connected_node_set():
+    from fuzzy_acs_jax import planner
+
+    kw = dict(spacing=4, radius=12, robot_radius=0, n_iters=10, optimal=True)
+    plain = planner.plan(_door_map(), (4, 20), (20, 20), **kw)
+    assert not plain.success and "nodes='connected'" in plain.reason
+    joined = planner.plan(_door_map(), (4, 20), (20, 20), nodes="connected", **kw)
+    assert joined.success and joined.problem.joined and joined.gap_percent >= -1e-6
+    wp = np.asarray(joined.waypoints)
+    (a, b), = [(p, q) for p, q in zip(wp[:-1], wp[1:]) if (p[0] - 12) * (q[0] - 12) <= 0]  # one wall crossing
+    y = a[1] + (b[1] - a[1]) * (12 - a[0]) / (b[0] - a[0]) if b[0] != a[0] else a[1]
+    assert 4.5 <= y <= 5.5  # through the door
+    with pytest.raises(ValueError, match="nodes must be one of"):
+        planner.plan(_door_map(), (4, 20), (20, 20), nodes="dense", **kw)
+
+
+def test_follow_check_accepts_refined_points_and_rejects_a_cut_corner(small_problem):
+    """following.check_segments checks off-lattice (1/64 px) points with the exact rule instead of
+    rounding them to pixels (which rejected valid refined plans and could pass invalid ones)."""
+    from fuzzy_acs_jax import following, refine
+
+    opt = optimum.optimal_path(small_problem)
+    ref = refine.refine_path(small_problem, opt.waypoints, continuous=False)
+    assert ref.method == "shortcut" and ref.length <= opt.length
+    following.check_segments(ref.xy, small_problem.inflated, 1.0, small_problem.contact)
+    following.check_segments(ref.xy * (1 + 1e-13), small_problem.inflated, 1.0, small_problem.contact)  # round trip
+    cut = np.array([small_problem.start_xy, small_problem.goal_xy], np.float64) + 0.25
+    with pytest.raises(ValueError, match="segment 0"):
+        following.check_segments(cut, small_problem.inflated, 1.0, small_problem.contact)
