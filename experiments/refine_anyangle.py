@@ -42,7 +42,7 @@ sys.path.insert(0, os.path.dirname(HERE))
 
 import jax  # noqa: E402
 
-from fuzzy_acs_jax import maps, problem  # noqa: E402
+from fuzzy_acs_jax import colony, maps, presets, problem  # noqa: E402
 from fuzzy_acs_jax.optimum import optimal_path  # noqa: E402
 from fuzzy_acs_jax.geometry import segments_feasible  # noqa: E402
 from fuzzy_acs_jax.refine import path_length, refine_path  # noqa: E402
@@ -102,14 +102,30 @@ def pick(occupied, queries, n: int):
     return sorted(rows), skipped
 
 
-def run_one(m, query, spacing: int, radius: float):
+def run_one(m, query, spacing: int, radius: float, source: str = "optimum", seed: int = 0):
+    """One query: the lattice optimum's path (``source="optimum"``) or the default preset colony's
+    best path with ``seed`` (``"colony"``, what ``fuzzy-acs plan --refine shortcut`` refines), then
+    the exact shortcut between Anya's corner points."""
     (sx, sy), (gx, gy), anya = query[0], query[1], query[2]
     prob = problem.build_problem(m, (sx, sy), (gx, gy), spacing=spacing, radius=radius, robot_radius=0, n_rays=8,
                                  contact="allowed")
     opt = optimal_path(prob)
     if not opt.success:
         return None, "lattice: unreachable"
-    xy = np.concatenate([[[sx - 0.5, sy - 0.5]], np.asarray(opt.waypoints, np.float64), [[gx - 0.5, gy - 0.5]]])
+    lattice_gap, colony_s = 0.0, 0.0
+    path = np.asarray(opt.waypoints, np.float64)
+    if source == "colony":
+        pre = presets.get_preset("default", prob)
+        solve = colony.make_solver(pre.config)
+        jax.block_until_ready(solve(prob.graph, pre.params, jax.random.key(seed)))  # compile apart
+        t = time.perf_counter()
+        res = jax.device_get(solve(prob.graph, pre.params, jax.random.key(seed)))
+        colony_s = time.perf_counter() - t
+        if not res.success:
+            return None, "colony: no path"
+        path = np.asarray(res.best_xy[: int(res.n_moves) + 1], np.float64)
+        lattice_gap = float(res.best_length) / opt.length - 1.0
+    xy = np.concatenate([[[sx - 0.5, sy - 0.5]], path, [[gx - 0.5, gy - 0.5]]])
     try:
         t = time.perf_counter()
         res = refine_path(prob, xy, continuous=False)
@@ -117,7 +133,8 @@ def run_one(m, query, spacing: int, radius: float):
     except ValueError as err:  # a stub at a squeeze corner
         return None, f"stub: {err}"
     return {"lattice": path_length(xy) / anya, "refined": res.length / anya, "time_s": dt,
-            "n_candidates": res.n_candidates, "passes": res.passes, "valid": res.valid}, ""
+            "n_candidates": res.n_candidates, "passes": res.passes, "valid": res.valid,
+            "lattice_gap": lattice_gap, "colony_s": colony_s}, ""
 
 
 def q(values, p):
@@ -132,6 +149,10 @@ def main(argv=None) -> int:
     ap.add_argument("--spacing-ar", default="1,2", help="AR0500SR lattice spacings (default 1,2)")
     ap.add_argument("--spacing-milan", default="4", help="Milan_1_1024 lattice spacings (default 4)")
     ap.add_argument("--radius-factor", type=float, default=4.0, help="reach radius = this x spacing (default 4)")
+    ap.add_argument("--source", default="optimum,colony",
+                    help="paths to refine, comma list: 'optimum' (the lattice optimum's), 'colony' (the default "
+                         "preset colony's best, seed = the query's row; colony time warm, compile apart) "
+                         "(default both)")
     ap.add_argument("--small", action="store_true", help="8 queries, AR0500SR spacing 2, Milan spacing 4")
     args = ap.parse_args(argv)
     if args.small:
@@ -143,10 +164,13 @@ def main(argv=None) -> int:
     print(f"device: {dev.platform} ({getattr(dev, 'device_kind', '?')}), {os.cpu_count()} CPU cores; jax "
           f"{jax.__version__}, numpy {np.__version__}; python {platform.python_version()}")
     print()
-    print("| map | spacing | radius | queries | lattice / Anya median | p90 | refined / Anya median | p90 | max "
-          "| refine time median (ms) | p90 (ms) | candidates (median) | Theta* / Anya median | Theta* time median (us) "
-          "| Anya time median (us) | skipped |")
-    print("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|")
+    sources = args.source.split(",")
+    if set(sources) - {"optimum", "colony"}:
+        ap.error(f"--source: unknown {sorted(set(sources) - {'optimum', 'colony'})}")
+    print("| map | spacing | radius | path | queries | lattice / Anya median | p90 | refined / Anya median | p90 | max "
+          "| refine time median (ms) | p90 (ms) | candidates (median) | colony gap to lattice optimum median % "
+          "| colony time median (s) | Theta* / Anya median | Theta* time median (us) | Anya time median (us) | skipped |")
+    print("|---|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|")
     for name, spacings in (("AR0500SR", args.spacing_ar), ("Milan_1_1024", args.spacing_milan)):
         if not spacings:
             continue
@@ -154,11 +178,11 @@ def main(argv=None) -> int:
         queries = read_queries(args.maps, name)
         rows, passed_over = pick(m.occupied, queries, args.queries)
         print(f"  {name}: rows {rows}; passed over (corner end refused by the rule): {passed_over}", file=sys.stderr)
-        for spacing in (int(s) for s in spacings.split(",")):
+        for spacing, source in ((int(s), src) for s in spacings.split(",") for src in sources):
             radius = args.radius_factor * spacing
             got, skipped = [], []
             for i in rows:
-                r, why = run_one(m, queries[i], spacing, radius)
+                r, why = run_one(m, queries[i], spacing, radius, source, seed=i)
                 if r is None:
                     skipped.append(f"{i}: {why[:60]}")
                     continue
@@ -171,16 +195,20 @@ def main(argv=None) -> int:
             th = [queries[i][4] / queries[i][2] for i, _ in got if queries[i][4] is not None]
             th_t = [queries[i][5] for i, _ in got if queries[i][5] is not None]
             an_t = [queries[i][3] for i, _ in got]
-            print(f"| {name} | {spacing} | {radius:g} | {len(got)} (+{len(passed_over)} passed over) | {q(lat, 50):.4f} | {q(lat, 90):.4f} "
+            cgap = [100 * r["lattice_gap"] for _, r in got]
+            cs = [r["colony_s"] for _, r in got]
+            colony_cells = f"{q(cgap, 50):.3f} | {q(cs, 50):.2f}" if source == "colony" else "- | -"
+            print(f"| {name} | {spacing} | {radius:g} | {source} | {len(got)} (+{len(passed_over)} passed over) | {q(lat, 50):.4f} | {q(lat, 90):.4f} "
                   f"| {q(ref, 50):.5f} | {q(ref, 90):.5f} | {max(ref) if ref else float('nan'):.5f} "
-                  f"| {q(tms, 50):.1f} | {q(tms, 90):.1f} | {q(cand, 50):.0f} "
+                  f"| {q(tms, 50):.1f} | {q(tms, 90):.1f} | {q(cand, 50):.0f} | {colony_cells} "
                   f"| {q(th, 50):.5f} | {q(th_t, 50):.0f} | {q(an_t, 50):.0f} | {len(skipped)} |", flush=True)
             for s in skipped:
                 print(f"  skipped {name} spacing {spacing} query {s}", file=sys.stderr)
     print()
     print("Ratios are lengths over Anya's optimum between the same corner points; the lattice path includes "
           "the two half-diagonal stubs from Anya's corners to the pixel centres. Refinement: "
-          "refine.refine_path(continuous=False), the exact shortcut; its time excludes building the lattice.")
+          "refine.refine_path(continuous=False), the exact shortcut; its time excludes building the lattice. "
+          "'colony' rows refine the default preset colony's best path (one seed per query: its row number).")
     return 0
 
 

@@ -24,8 +24,7 @@ def run_script(name, args, capsys):
 @pytest.mark.parametrize("name, args, last", [
     ("bench_planner.py", ["--batches", "2", "--numpy-colonies", "1", "--skip-big", "--iters", "2"],
      "speedup vs numpy at batch 1024:"),
-    ("quality.py", ["--seeds", "1", "--seeds-builtin", "1", "--iters", "2", "--maps", "/nonexistent"],
-     "median gap, default preset, built-in map:"),
+    ("quality.py", ["--small"], "| random 48 x 48, 20 % (spacing 4, radius 32) | default |"),
     ("tune_default.py", ["--seeds", "1", "--small", "--iters", "2"], "| thesis |"),
     ("thesis_ch4.py", ["--small"], "| best of 8 runs (Table 4-2)"),
 ])
