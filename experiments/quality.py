@@ -208,7 +208,8 @@ def generated_part(root, args, config):
                         f"{args.seeds_generated} | {df.groupby('query')['optimal_length'].first().mean():.2f} (mean) | "
                         f"{fmt(s)} | - | {warm:.2f} s warm, {batch:.2f} s in the study |")
             del st, wall
-        used.append(f"random {args.size} x {args.size} maps (maps.random_map, density 0.2), map seeds {seed_text(args.map_seeds)}, "
+        used.append(f"random {args.size} x {args.size} maps (maps.random_map, density 0.2) at spacing {spacing}, map seeds "
+                    f"{seed_text(args.map_seeds)}, "
                     f"far queries {'; '.join(f'{q.start} -> {q.goal}' for q in queries)}, "
                     f"seeds {seed_text(range(args.seeds_generated))}")
     return rows, used, compiles
