@@ -46,7 +46,7 @@ import jax.numpy as jnp
 from .params import ColonyConfig, Params
 from .problem import MoveGraph
 
-__all__ = ["membership", "eta_fuzzy", "polar_density", "eta_polar", "goal_h", "log_eta_goal", "eta_goal", "log_eta", "eta_power"]
+__all__ = ["membership", "eta_fuzzy", "polar_density", "eta_polar", "goal_h", "log_eta_goal", "eta_goal", "edge_cost", "log_eta", "eta_power"]
 
 POD_KERNEL = (0.1667, 0.6667, 0.1667)  # thesis eq. (2.20)
 
@@ -126,6 +126,19 @@ def eta_goal(graph: MoveGraph, metric: str = "euclidean", form: str = "ratio"):
     """f32[n, K]: the goal term, ``h(start) / (l_ij + h(j))`` or ``exp(-(l_ij + h(j) - h(i)) / r)``
     (see :func:`log_eta_goal`; the colony uses the log, so a large exponent cannot underflow)."""
     return jnp.exp(log_eta_goal(graph, metric, form))
+
+
+def edge_cost(graph: MoveGraph, params: Params, config: ColonyConfig):
+    """f32[n, K]: what each move costs under ``config.cost``: its length, or under ``"clearance"``
+    ``l x (1 + w_clear x mu(seg_clear))`` (issue 9): the thesis's danger membership (section 2.x,
+    NOTES.md 1.4; ``polar_mean`` uses the linear shape here) of the move's own clearance, the
+    smallest over the pixels its segment touches, so a move that grazes an obstacle pays even when
+    both its ends are clear. 0 on padding. (``"turn"`` is not a sum over moves: see turn_cost.)"""
+    if config.cost != "clearance":
+        return graph.step_len
+    shape = "linear" if config.membership == "polar_mean" else config.membership
+    mu = membership(graph.seg_clear, params, shape)
+    return jnp.where(graph.nbr >= 0, graph.step_len * (1.0 + params.w_clear * mu), 0.0)
 
 
 def log_eta(graph: MoveGraph, params: Params, config: ColonyConfig):

@@ -84,7 +84,7 @@ def _pad_host(graph: MoveGraph, shape) -> dict:
     off_index = np.pad(np.asarray(g.off_index), grow, constant_values=-1)  # centred: (0, 0) stays central
     return dict(
         xy=_pad(g.xy, n, None, 0.0), nbr=_pad(g.nbr, n, k, -1), step_len=_pad(g.step_len, n, k, 0.0),
-        clearance=_pad(g.clearance, n, k, 0.0), sector=_pad(g.sector, n, k, 0),
+        clearance=_pad(g.clearance, n, k, 0.0), seg_clear=_pad(g.seg_clear, n, k, 0.0), sector=_pad(g.sector, n, k, 0),
         rays=_pad(g.rays, n, None, 0.0), goal_dist=_pad(g.goal_dist, n, None, 0.0),
         goal_geo=_pad(g.goal_geo, n, None, 0.0), goal_cost=_pad(g.goal_cost, n, None, 0.0),
         goal_slot=_pad(g.goal_slot, n, None, -1), anchor=_pad(g.anchor, n, None, 0), full_slot=full,

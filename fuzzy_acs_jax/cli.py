@@ -187,16 +187,18 @@ def _add_planning_args(p):
                         "plus the fewest extra nodes that join the lattice wherever the free space is joined "
                         "(one-cell doors at coarse spacing); 'bridged': plus nodes where the lattice's detours are "
                         "long (shorter paths, more nodes). Extra nodes use the same collision rule")
-    p.add_argument("--cost", choices=("length", "turn"), default="length",
-                   help="what the colony minimises: 'length' (default, px) or 'turn': length + w_turn x (sum of "
+    p.add_argument("--cost", choices=("length", "turn", "clearance"), default="length",
+                   help="what the colony minimises: 'length' (default, px); 'clearance': each move's length x "
+                        "(1 + w_clear x the fuzzy danger membership of its own clearance, d_sc / d_sa), the 'safe' "
+                        "preset's cost (--param w_clear=W); or 'turn': length + w_turn x (sum of "
                         "heading changes, rad) + w_moves x moves (thesis future work 5.2.1); set the weights with "
                         "--param w_turn=PX_PER_RAD --param w_moves=PX; with --optimal the exact turn-aware optimum "
                         "(lifted graph, size-limited) is computed too and the gap is under that cost")
     p.add_argument("--threshold", type=_fraction("--threshold"), default=0.5,
                    help="image maps only (PNG/PGM/BMP; ignored for YAML, .map and matrix maps): a pixel darker "
                         "than this fraction of white is an obstacle, in (0, 1] (default 0.5)")
-    p.add_argument("--preset", default="default", choices=("thesis", "default", "acs1997", "mmas"),
-                   help="named settings (default: default)")
+    p.add_argument("--preset", default="default", choices=("thesis", "default", "safe", "acs1997", "mmas"),
+                   help="named settings (default: default; safe: the default under the clearance cost)")
     p.add_argument("--ants", type=_positive_int("--ants"), help="ants per iteration, >= 1 (preset: 10)")
     p.add_argument("--iters", type=_positive_int("--iters"), help="iterations, >= 1 (preset: 100)")
     p.add_argument("--max-steps", type=_int_in("--max-steps", 1, MAX_STEPS_LIMIT,

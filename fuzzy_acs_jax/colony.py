@@ -25,6 +25,7 @@ domain, the two-level roulette, the walk loop, the batch layout) are in docs/DES
 """
 from __future__ import annotations
 
+import dataclasses
 import functools
 from typing import Callable, NamedTuple
 
@@ -350,12 +351,16 @@ def step(graph: MoveGraph, params: Params, state: ColonyState, config: ColonyCon
     tau0 (the local update's target), c1, c2 and Q act from the next step on.
     """
     it_key = jax.random.fold_in(state.key, state.iteration)
-    w = _walk(graph, params, state.pheromone, state.log_eta, it_key, config)
+    # under cost="clearance" the walk and the local search add move costs, not lengths (the
+    # attractiveness in state.log_eta keeps the true lengths: the band weights use them)
+    cg = graph if config.cost != "clearance" else dataclasses.replace(
+        graph, step_len=attract.edge_cost(graph, params, config))
+    w = _walk(cg, params, state.pheromone, state.log_eta, it_key, config)
     nodes, slots, length = w.nodes, w.slots, w.length
     if config.local_search != "none":
-        nodes = jax.vmap(lambda p, o: ls.local_search(graph, p, o, config, params.w_turn))(nodes, w.ok)
-        slots = jax.vmap(lambda p: ls.slots_of(graph, p))(nodes)
-        length = jax.vmap(lambda p, s: ls.path_length(graph.step_len, p, s))(nodes, slots)
+        nodes = jax.vmap(lambda p, o: ls.local_search(cg, p, o, config, params.w_turn))(nodes, w.ok)
+        slots = jax.vmap(lambda p: ls.slots_of(cg, p))(nodes)
+        length = jax.vmap(lambda p, s: ls.path_length(cg.step_len, p, s))(nodes, slots)
     if config.cost == "turn":  # the same definition as turn_cost.path_cost and turn_optimum
         length = jax.vmap(lambda p, s: path_cost_jnp(graph, p, params.w_turn, params.w_moves, s).cost)(nodes, slots)
     cost = jnp.where(w.ok, length, jnp.inf)                       # [A]

@@ -51,8 +51,12 @@ def _move_len(graph: MoveGraph, a, b):
     return jnp.where(s >= 0, graph.step_len[a, jnp.maximum(s, 0)], jnp.inf)
 
 
-def drop_pass(graph: MoveGraph, nodes):
-    """Greedy shortcut: keep a waypoint only when the kept path cannot jump past it. i32[S + 1]."""
+def drop_pass(graph: MoveGraph, nodes, costly: bool = False):
+    """Greedy shortcut: keep a waypoint only when the kept path cannot jump past it. i32[S + 1].
+
+    ``costly``: ``graph.step_len`` holds move costs that may break the triangle inequality (the
+    clearance cost: a shortcut can graze an obstacle), so a jump must also cost no more than the
+    two moves it replaces."""
     s1 = nodes.shape[0]
     m = jnp.sum(nodes >= 0) - 1  # moves
 
@@ -60,6 +64,9 @@ def drop_pass(graph: MoveGraph, nodes):
         out, k = carry
         nxt = nodes[jnp.minimum(i + 1, s1 - 1)]
         can_skip = (i < m) & (graph.edge_slot(out[k], jnp.where(i < m, nxt, -1)) >= 0)
+        if costly:
+            can_skip = can_skip & (_move_len(graph, out[k], nxt)
+                                   <= _move_len(graph, out[k], nodes[i]) + _move_len(graph, nodes[i], nxt))
         keep = (i <= m) & ~can_skip
         k = k + keep
         out = jnp.where(keep, out.at[k].set(nodes[i]), out)
@@ -121,11 +128,12 @@ def move_pass(graph: MoveGraph, nodes, w_turn=None):
 
 def local_search(graph: MoveGraph, nodes, ok, config: ColonyConfig, w_turn=None):
     """Improves one successful ant's path (i32[S + 1]); failed paths are returned unchanged.
-    ``w_turn``: f32[] under ``config.cost == "turn"`` (see :func:`move_pass`), else unused."""
+    ``w_turn``: f32[] under ``config.cost == "turn"`` (see :func:`move_pass`), else unused. Under
+    ``"clearance"`` the colony passes a graph whose ``step_len`` holds the move costs."""
     if config.local_search == "none":
         return nodes
     w = w_turn if config.cost == "turn" else None
     new = nodes
     for _ in range(config.ls_passes):
-        new = move_pass(graph, drop_pass(graph, new), w)
+        new = move_pass(graph, drop_pass(graph, new, config.cost == "clearance"), w)
     return jnp.where(ok, new, nodes)

@@ -76,10 +76,14 @@ def shortest_distances(graph: MoveGraph):
     return dist, pred
 
 
-def optimal_path(problem: Problem | MoveGraph) -> OptimumResult:
-    """The exact lattice optimum from start to goal on the same moves the colony uses."""
+def optimal_path(problem: Problem | MoveGraph, cost=None) -> OptimumResult:
+    """The exact lattice optimum from start to goal on the same moves the colony uses.
+
+    ``cost``: f32[n, K] move costs (>= 0) to minimise instead of the lengths, e.g.
+    ``attract.edge_cost(graph, params, config)`` under ``cost="clearance"``; ``length`` is then
+    the optimal cost."""
     graph = problem.graph if isinstance(problem, Problem) else problem
-    dist, pred, rounds = jax.device_get(_relax(graph, graph.step_len))
+    dist, pred, rounds = jax.device_get(_relax(graph, graph.step_len if cost is None else jnp.asarray(cost, jnp.float32)))
     goal, start = int(graph.goal), int(graph.start)
     if not math.isfinite(float(dist[goal])):
         return OptimumResult(False, math.inf, np.zeros(0, np.int64), np.zeros((0, 2)), 0, int(rounds))

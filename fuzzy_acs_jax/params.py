@@ -26,7 +26,7 @@ GOAL_METRICS = ("euclidean", "wavefront", "graph")
 GOAL_FORMS = ("ratio", "excess")
 EVAPORATION = ("lazy", "eager")
 DEAD_ENDS = ("stop", "backtrack")
-COSTS = ("length", "turn")
+COSTS = ("length", "turn", "clearance")
 #: default step budget of a backtracking walk, in multiples of max_steps (``walk_steps = 0``)
 BACKTRACK_BUDGET = 4
 
@@ -39,7 +39,7 @@ PARAM_RANGES = {
     "d_sa": (0.0, None, True), "eta_floor": (0.0, 1.0, False), "d_th": (0.0, None, True),
     "band_frac1": (0.0, 1.0, False), "band_frac2": (0.0, 1.0, False), "w1": (0.0, None, False),
     "w2": (0.0, None, False), "w3": (0.0, None, False), "mmas_p_best": (0.0, 1.0, True),
-    "w_turn": (0.0, None, False), "w_moves": (0.0, None, False),
+    "w_turn": (0.0, None, False), "w_moves": (0.0, None, False), "w_clear": (0.0, None, False),
 }
 _HI_OPEN = {"mmas_p_best"}  # p_best = 1 would make tau_min 0: the open interval (0, 1)
 
@@ -70,6 +70,8 @@ class Params:
       w_turn: pixels per radian of heading change in the turn-aware cost (>= 0; thesis section
         5.2.1 future work, :mod:`fuzzy_acs_jax.turn_cost`). Used only with ``ColonyConfig(cost="turn")``.
       w_moves: pixels per move in the turn-aware cost (>= 0). Used only with ``cost="turn"``.
+      w_clear: weight of the clearance cost, ``length x (1 + w_clear x mu(move clearance))`` (>= 0;
+        issue 9, from the thesis's fuzzy membership). Used only with ``cost="clearance"``.
 
     Scalars are stored as Python floats and sweep arrays as float32 (one program for 2, 2.0 and
     ``np.float64(2.0)``); every value must be finite in float32, and those that must be > 0 at
@@ -102,6 +104,7 @@ class Params:
     mmas_p_best: float = 0.05
     w_turn: float = 0.0
     w_moves: float = 0.0
+    w_clear: float = 0.0
 
     def __post_init__(self):
         for name, (lo, hi, lo_open) in PARAM_RANGES.items():
@@ -173,7 +176,11 @@ class ColonyConfig:
         term gains the turn it costs, ``exp(-w_turn |dtheta| / r)`` with the goal exponent beta3
         (so with ``goal_form="excess"`` it is the move's detour under the turn-aware cost), the
         local search compares turn-aware costs, and every cost (best length, history, deposit
-        Q / L) is the turn-aware one.
+        Q / L) is the turn-aware one. ``"clearance"`` charges each move for passing near obstacles:
+        ``l x (1 + w_clear x mu(c))``, c the move's own clearance (``MoveGraph.seg_clear``: the
+        smallest over the pixels its segment touches) and mu the fuzzy danger membership of
+        ``membership`` with d_sc, d_sa (:func:`attract.edge_cost`); a sum over moves, so the exact
+        optimum covers it (``optimum.optimal_path(problem, cost=...)``).
       walk_steps: the step budget of a backtracking walk (forward moves + steps back); 0 = the
         default ``BACKTRACK_BUDGET x max_steps``. The path depth stays capped at ``max_steps``
         moves (a budget below max_steps caps it too). Not used by ``dead_end="stop"``, whose walk

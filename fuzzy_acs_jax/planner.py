@@ -30,6 +30,7 @@ from .presets import get_preset
 from .params import COSTS
 from .problem import Problem, ProblemError, build_problem, check_contact, check_nodes
 from .refine import RefineResult, refine_path
+from .attract import edge_cost
 from .turn_cost import TurnOptimumResult, path_cost, turn_optimum
 
 __all__ = ["PlanResult", "plan", "plan_problem", "REFINE_MODES"]
@@ -129,10 +130,12 @@ class PlanResult:
         if self.config.cost == "turn":
             line += (f", turn-aware cost {self.cost:.4f} (w_turn {float(self.params.w_turn):g} px/rad, "
                      f"w_moves {float(self.params.w_moves):g} px/move)")
+        elif self.config.cost == "clearance":
+            line += f", clearance cost {self.cost:.4f} (w_clear {float(self.params.w_clear):g})"
         if self.gap_percent is not None:
             which = "" if self.refined is None else "lattice path's "
-            what = ("lattice optimum" if self.config.cost == "length"
-                    else "turn-aware lattice optimum")
+            what = {"length": "lattice optimum", "turn": "turn-aware lattice optimum",
+                    "clearance": "clearance-cost lattice optimum"}[self.config.cost]
             line += f", {what} {self.optimal_cost:.4f} ({which}gap {self.gap_percent:.3f} %)"
         return line + f" ({timing})"
 
@@ -248,13 +251,15 @@ def plan_problem(problem: Problem, params: Params, config: ColonyConfig, *, seed
     timing = {}
     opt, h = None, None
     t = time.perf_counter()
-    t_opt = None
+    t_opt = c_opt = None
     if optimal:
         report("computing the exact optimum")
         opt = optimal_path(problem)
         if config.cost == "turn" and opt.success:
             report("computing the exact turn-aware optimum (lifted graph)")
             t_opt = turn_optimum(problem, float(params.w_turn), float(params.w_moves))
+        elif config.cost == "clearance" and opt.success:
+            c_opt = optimal_path(problem, cost=edge_cost(problem.graph, params, config))
         timing["optimum_s"] = time.perf_counter() - t
         reachable = opt.success
     else:
@@ -288,7 +293,7 @@ def plan_problem(problem: Problem, params: Params, config: ColonyConfig, *, seed
                   f"(the goal is reachable in {h} moves; raise --max-steps or --iters)")
     length = float(out.best_length) if success else math.inf
     cost = length
-    if success and config.cost == "turn":  # the colony's best_length is the turn-aware cost
+    if success and config.cost != "length":  # the colony's best_length is the cost it optimised
         length = path_cost(waypoints).length
     lattice = dict(lattice_length=length, lattice_waypoints=waypoints)
     refined = None
@@ -299,7 +304,8 @@ def plan_problem(problem: Problem, params: Params, config: ColonyConfig, *, seed
         timing["refine_s"] = time.perf_counter() - t
         if refined.method != "none":  # "none": the colony's path and its own (float32) length stay
             waypoints, length = refined.xy, refined.length
-    optimal_cost = None if opt is None else (opt.length if t_opt is None else t_opt.cost)
+    optimal_cost = None if opt is None else (t_opt.cost if t_opt is not None else
+                                             c_opt.length if c_opt is not None else opt.length)
     return PlanResult(success, reason, length, waypoints, None if opt is None else opt.length, opt, out, problem,
                       params, config, int(seed), preset, timing, refined=refined, cost=cost,
                       optimal_cost=optimal_cost, turn_optimum=t_opt, **lattice)
@@ -342,11 +348,12 @@ def plan(
       nodes: the node set: ``"lattice"`` (default), ``"connected"`` (extra nodes where the lattice
         misses a narrow passage the free space has, e.g. one-cell doors at coarse spacing) or
         ``"bridged"`` (also where the lattice's detours are long); see :func:`problem.build_problem`.
-      cost: the colony's objective: ``"length"`` (default) or ``"turn"`` (length + w_turn x turn +
+      cost: the colony's objective: ``"length"`` (default), ``"clearance"`` (each move's length x
+        (1 + w_clear x the danger membership of its clearance); the ``safe`` preset's cost) or ``"turn"`` (length + w_turn x turn +
         w_moves x moves, thesis future work 5.2.1; give ``w_turn=`` / ``w_moves=``; with
         ``optimal`` the exact turn-aware optimum is computed too, within
         :data:`turn_cost.DEFAULT_MAX_WORK`).
-      preset: ``thesis``, ``default``, ``acs1997`` or ``mmas`` (each in its ``cost`` version:
+      preset: ``thesis``, ``default``, ``safe``, ``acs1997`` or ``mmas`` (each in its ``cost`` version:
         :func:`presets.get_preset`).
       seed: integer >= 0.
       optimal: also compute the exact lattice optimum (and the gap).
@@ -391,6 +398,9 @@ def plan(
     weighted = [k for k in ("w_turn", "w_moves") if values.get(k, 0.0) != 0.0]
     if weighted and cost != "turn":
         raise ValueError(f"{' and '.join(weighted)} {'act' if len(weighted) > 1 else 'acts'} only under the turn-aware cost: pass cost='turn' (--cost turn)")
+    if values.get("w_clear", 0.0) != 0.0 and not (cost == "clearance" or (preset == "safe" and cost == "length")):
+        raise ValueError("w_clear acts only under the clearance cost: pass cost='clearance' (--cost clearance) "
+                         "or preset='safe'")
     if robot_radius is None:
         robot_radius = default_robot_radius(m)
     t1 = time.perf_counter()

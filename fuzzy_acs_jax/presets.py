@@ -21,7 +21,7 @@ from .problem import Problem
 
 __all__ = ["Preset", "PRESETS", "get_preset", "default_max_steps"]
 
-PRESETS = ("thesis", "default", "acs1997", "mmas")
+PRESETS = ("thesis", "default", "safe", "acs1997", "mmas")
 
 
 class Preset(NamedTuple):
@@ -47,7 +47,8 @@ def _fit(cap: int, problem: Problem | None) -> int:
 def get_preset(name: str, problem: Problem | None = None, cost: str = "length") -> Preset:
     """Concrete settings of a named preset for ``problem`` (needed by all but ``thesis``).
 
-    ``cost="turn"`` (the turn-aware cost of the thesis's future work 5.2.1, ``ColonyConfig.cost``)
+    ``cost="clearance"`` gives ``safe``'s settings for ``default`` (and for another preset its own,
+    with ``cost="clearance"``: set ``w_clear``). ``cost="turn"`` (the turn-aware cost of the thesis's future work 5.2.1, ``ColonyConfig.cost``)
     gives the preset's settings for that cost: every preset sets ``cost="turn"``; the default cap
     rule doubles (``max(10, 4 h + 4)``: a path that turns less takes more, shorter moves round
     obstacles; at ``2 h + 2`` 5 of 8 colonies on room-32-32-4 found no path); ``default`` also
@@ -74,6 +75,11 @@ def get_preset(name: str, problem: Problem | None = None, cost: str = "length") 
       dead end steps back instead of failing) with the cap rule above and a step budget of
       ``BACKTRACK_BUDGET`` (4) x the cap. An ant fails only when the cap or the budget cuts its
       depth-first search; a colony fails only when every ant of every iteration does.
+    * ``safe`` (issue 9): ``default`` planning under the clearance cost (``cost="clearance"``:
+      each move costs ``l x (1 + w_clear x mu)``, mu the thesis's linear danger membership of the
+      move's own clearance), w_clear = 2, d_sc = 0, d_sa = 2 x spacing (the band beyond the robot
+      radius inside which a move pays; 20 px = 40 cm on the built-in map), chosen on the built-in
+      map. With ``cost="turn"`` it is the default's turn-aware preset (one cost at a time).
     * ``acs1997``: Dorigo & Gambardella 1997 (alpha = 1, beta = 2 on the goal term, rho = xi = 0.1,
       q0 = 0.9, tau0 = 1 / (h L) with L the straight-line distance).
     * ``mmas``: Stuetzle & Hoos 2000 (alpha = 1, rho = 0.02, q0 = 0, p_best = 0.05, trails start
@@ -83,6 +89,15 @@ def get_preset(name: str, problem: Problem | None = None, cost: str = "length") 
         raise ValueError(f"preset must be one of {PRESETS}, got {name!r}")
     if cost not in COSTS:
         raise ValueError(f"cost must be one of {COSTS}, got {cost!r}")
+    if name == "safe" or (name == "default" and cost == "clearance"):
+        if cost == "turn":
+            return get_preset("default", problem, "turn")._replace(name=name)
+        if problem is None:
+            raise ValueError(f"preset {name!r} depends on the problem: pass problem=")
+        base = get_preset("default", problem)
+        params = base.params.replace(w_clear=2.0, d_sc=0.0, d_sa=2.0 * problem.spacing)
+        return Preset(name, params, base.config.replace(cost="clearance"),
+                      "the default under the clearance cost (issue 9)")
     pre = _preset(name, problem, cost)
     if cost == "length":
         return pre

@@ -48,7 +48,7 @@ class ProblemError(ValueError):
 
 @functools.partial(
     jax.tree_util.register_dataclass,
-    data_fields=["xy", "nbr", "step_len", "clearance", "sector", "rays", "goal_dist", "goal_geo", "goal_cost", "goal_slot",
+    data_fields=["xy", "nbr", "step_len", "clearance", "seg_clear", "sector", "rays", "goal_dist", "goal_geo", "goal_cost", "goal_slot",
                  "anchor", "full_slot", "off_index", "extra_col", "start", "goal", "radius", "robot_radius"],
     meta_fields=[],
 )
@@ -65,6 +65,8 @@ class MoveGraph:
     step_len: jax.Array   # f32[n, K] move length, pixels (0 on padding)
     clearance: jax.Array  # f32[n, K] target's robot clearance: distance to the nearest obstacle
                           #           pixel centre minus the robot radius, pixels
+    seg_clear: jax.Array  # f32[n, K] the move's own robot clearance: the smallest clearance of the
+                          #           pixels its segment touches (supercover), pixels (0 on padding)
     sector: jax.Array     # i32[n, K] polar sector of the move direction at the source node
     rays: jax.Array       # f32[n, n_rays] ray-cast obstacle distance per direction, pixels
     goal_dist: jax.Array  # f32[n] straight-line distance to the goal, pixels
@@ -776,6 +778,28 @@ def _compact(full_nbr: np.ndarray, full_ok: np.ndarray):
     return nbr, valid, full_slot
 
 
+def _segment_clearance(xy, nbr, valid, dist, robot_radius: float):
+    """f64 [n, K]: per move, the smallest ``dist - robot_radius`` over the pixels its segment touches
+    (:func:`geometry.segment_cells`, both ends included; 0 on padding). Moves are grouped by their
+    integer offset, so each offset's cells are listed once."""
+    vec = (xy[np.maximum(nbr, 0)] - xy[:, None, :]).astype(np.int64)  # [n, K, 2]
+    out = np.zeros(nbr.shape, np.float64)
+    rows, cols = np.nonzero(valid)
+    if rows.size == 0:
+        return out
+    d = vec[rows, cols]
+    h, w = dist.shape
+    uniq, inv = np.unique(d, axis=0, return_inverse=True)
+    inv = inv.reshape(-1)
+    for u, (dx, dy) in enumerate(uniq):
+        sel = np.flatnonzero(inv == u)
+        cells = segment_cells(int(dx), int(dy))                             # [c, 2] (x, y)
+        px = np.clip(xy[rows[sel], 0][:, None] + cells[None, :, 0], 0, w - 1)
+        py = np.clip(xy[rows[sel], 1][:, None] + cells[None, :, 1], 0, h - 1)
+        out[rows[sel], cols[sel]] = dist[py, px].min(axis=1)
+    return np.where(valid, np.minimum(out - robot_radius, 1e6), 0.0)
+
+
 def _move_terms(xy, nbr, valid, dist, robot_radius: float, n_rays: int):
     """Per compact slot: step length, polar sector at the source, and the target's clearance.
 
@@ -942,7 +966,7 @@ def build_problem(
     f32, i32 = (lambda a: jnp.asarray(a, jnp.float32)), (lambda a: jnp.asarray(a, jnp.int32))
     graph = MoveGraph(
         xy=f32(nodes.xy), nbr=i32(nbr), step_len=f32(step_len), clearance=f32(clearance),
-        sector=i32(sector), rays=f32(rays), goal_dist=f32(goal_dist), goal_geo=f32(goal_geo),
+        seg_clear=f32(_segment_clearance(nodes.xy, nbr, valid, dist, robot_radius)), sector=i32(sector), rays=f32(rays), goal_dist=f32(goal_dist), goal_geo=f32(goal_geo),
         goal_cost=f32(goal_cost), goal_slot=i32(goal_slot), anchor=i32(nodes.anchor), full_slot=i32(full_slot),
         off_index=i32(stencil.off_index), extra_col=i32(extra_col), start=i32(nodes.start), goal=i32(nodes.goal),
         radius=f32(radius), robot_radius=f32(robot_radius),

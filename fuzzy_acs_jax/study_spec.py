@@ -432,6 +432,9 @@ def resolve(spec: StudySpec, *, progress=None) -> ResolvedStudy:
                 config = pre.config.replace(**overrides)
             except ValueError as e:
                 raise err("config", str(e)) from None
+            if config.cost != "length":
+                raise err("preset", f"{spec.preset!r} plans under cost = {config.cost!r}; studies plan under "
+                                    "cost = 'length' only (their gap is to the length optimum)")
             for point in itertools.product(*[tuple(spec.grid[a]) for a in static_axes]):
                 try:
                     check_problem_fits(prob.n_nodes, config.replace(**dict(zip(static_axes, point))))

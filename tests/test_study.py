@@ -200,6 +200,7 @@ def test_independent_streams_fold_in_the_trial_id(ref, tmp_path):
     ('name = "x"\n[[query]]\nmap = "builtin"\nnodes = "dense"\n', r"query\[0\]: .*nodes must be one of"),
     ('name = "x"\n[config]\ncost = "turn"\n[[query]]\nmap = "builtin"\n', r"config\.cost: studies plan under cost = 'length'"),
     ('name = "x"\npreset = "fast"\n[[query]]\nmap = "builtin"\n', r"preset: must be one of"),
+    ('name = "x"\npreset = "safe"\n[[query]]\nmap = "builtin"\n', r"preset: 'safe' plans under cost = 'clearance'"),
     ('name = "x"\n', r"query: at least one"),
 ])
 def test_bad_specs_name_the_key_and_file(tmp_path, text, match):
