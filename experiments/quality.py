@@ -161,6 +161,12 @@ def run(name, spec, root, memory_gb=2.0):
     return df
 
 
+def seconds_per_colony(df) -> float:
+    """A study's wall time less its compiles, per colony it computed (problem builds included)."""
+    r = df.attrs["run"]
+    return (r.wall_s - r.compile_s) / max(r.colonies, 1)
+
+
 def fmt(s):
     return f"{s['median_gap']:.3f} | {s['p90_gap']:.3f} | {s['optimal']:.0%} | {s['success']:.0%}"
 
@@ -196,18 +202,14 @@ def generated_part(root, args, config):
         for name, grid in (("default", {}), ("previous default", old))[: 2 if spacing == 4 and not args.small else 1]:
             spec = StudySpec(name=f"quality-random512-s{spacing}-{name.replace(' ', '-')}", preset="default",
                              seeds=args.seeds_generated, config=config, grid=grid, queries=queries)
-            t = time.perf_counter()
             df = run(spec.name, spec, root)
-            wall = time.perf_counter() - t
             compiles += df.attrs["study"]["compiles"]
-            st = summarize(df, by="map").assign(all=1)
             s = summarize(df.assign(all=1), by="all").iloc[0]
-            batch = (df.attrs["run"].wall_s - df.attrs["run"].compile_s) / max(df.attrs["run"].colonies, 1)
+            batch = seconds_per_colony(df)
             warm = warm_colony_seconds(queries[0]) if name == "default" and not args.small else float("nan")
             rows.append(f"| random {args.size} x {args.size}, 20 % (spacing {spacing}, radius {radius:g}) | {name} | {len(queries)} | "
                         f"{args.seeds_generated} | {df.groupby('query')['optimal_length'].first().mean():.2f} (mean) | "
                         f"{fmt(s)} | - | {warm:.2f} s warm, {batch:.2f} s in the study |")
-            del st, wall
         used.append(f"random {args.size} x {args.size} maps (maps.random_map, density 0.2) at spacing {spacing}, map seeds "
                     f"{seed_text(args.map_seeds)}, "
                     f"far queries {'; '.join(f'{q.start} -> {q.goal}' for q in queries)}, "
@@ -241,7 +243,7 @@ def narrow_part(root, args, config):
                 s_all = summarize(df.assign(all=1), by="all").iloc[0]
                 s_ok = df[df["optimal_length"].map(np.isfinite)]
                 gap = summarize(s_ok.assign(all=1), by="all").iloc[0] if len(s_ok) else None
-                batch = (df.attrs["run"].wall_s - df.attrs["run"].compile_s) / max(df.attrs["run"].colonies, 1)
+                batch = seconds_per_colony(df)
                 rows.append(f"| {label} (spacing {spacing}, radius {6 * spacing}, nodes {nodes}) | default | {len(pairs)} | "
                             f"{args.seeds_narrow} | {int(joined.sum())} of {len(pairs)} joined by the move graph | "
                             f"{'-' if gap is None else f'{gap.median_gap:.3f}'} | {'-' if gap is None else f'{gap.p90_gap:.3f}'} | "

@@ -70,6 +70,15 @@ def tuning_rows(n_rows: int, k: int) -> list[int]:
     return rows
 
 
+def print_ranked(table, axes, default_key, cells, top=None):
+    """Markdown rows ``| rank | cells(axis values, row) |`` of a ranked table, the default marked;
+    with ``top``, only the first ``top`` rows and the default's."""
+    for i, (key, r) in enumerate(table.iterrows(), 1):
+        if top is None or i <= top or key == default_key:
+            mark = " (default)" if key == default_key else ""
+            print(f"| {i}{mark} | {cells(dict(zip(axes, key)), r)} |")
+
+
 def run(spec, root):
     folder = os.path.join(root, spec.name)
     print(f"  study {spec.name}: {len(spec.queries)} query tables x {len(spec.seeds)} seeds x "
@@ -167,13 +176,10 @@ def main():
         print()
         print("| rank | goal_metric | goal_form | q0 | beta3 | success | median gap % | mean gap % | p90 % | optimal |")
         print("|---|---|---|---|---|---|---|---|---|---|")
-        gkey = tuple(GEN_DEFAULT[a] for a in GEN_GRID)
-        for i, (key, r) in enumerate(gen.iterrows(), 1):
-            d = dict(zip(GEN_GRID, key))
-            mark = " (default)" if key == gkey else ""
-            print(f"| {i}{mark} | {d['goal_metric']} | {d['goal_form']} | {d['q0']:g} | {d['beta3']:g} | "
-                  f"{r['success']:.0%} | {r['median_gap']:.3f} | {r['mean_gap']:.3f} | {r['p90_gap']:.3f} | "
-                  f"{r['optimal']:.0%} |")
+        print_ranked(gen, list(GEN_GRID), tuple(GEN_DEFAULT[a] for a in GEN_GRID),
+                     lambda d, r: f"{d['goal_metric']} | {d['goal_form']} | {d['q0']:g} | {d['beta3']:g} | "
+                                  f"{r['success']:.0%} | {r['median_gap']:.3f} | {r['mean_gap']:.3f} | "
+                                  f"{r['p90_gap']:.3f} | {r['optimal']:.0%}")
         print()
     print("### Built-in map")
     print()
@@ -208,12 +214,10 @@ def main():
     print("| rank | variant | q0 | beta3 | beta2 | maps median % | maps mean % | maps p90 % | built-in median % |")
     print("|---|---|---|---|---|---|---|---|---|")
     default_key = tuple(DEFAULT[a] for a in axes)
-    for i, (key, r) in enumerate(rank.iterrows(), 1):
-        d = dict(zip(axes, key))
-        mark = " (default)" if key == default_key else ""
-        if i <= 5 or key == default_key:
-            print(f"| {i}{mark} | {d['variant']} | {d['q0']:g} | {d['beta3']:g} | {d['beta2']:g} | "
-                  f"{r['median_gap']:.3f} | {r['mean_gap']:.3f} | {r['p90_gap']:.3f} | {r['builtin']:.3f} |")
+    print_ranked(rank, axes, default_key,
+                 lambda d, r: f"{d['variant']} | {d['q0']:g} | {d['beta3']:g} | {d['beta2']:g} | "
+                              f"{r['median_gap']:.3f} | {r['mean_gap']:.3f} | {r['p90_gap']:.3f} | {r['builtin']:.3f}",
+                 top=5)
     pos = list(rank.index).index(default_key) + 1
     print()
     print(f"the default preset (variant {DEFAULT['variant']}, q0 {DEFAULT['q0']:g}, beta3 {DEFAULT['beta3']:g}, "
