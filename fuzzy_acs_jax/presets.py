@@ -103,9 +103,10 @@ def get_preset(name: str, problem: Problem | None = None, cost: str = "length") 
         return pre
     config = pre.config.replace(cost=cost)
     params = pre.params
-    if name == "default":
+    if name == "default":  # cost == "turn" here: "clearance" took the branch above
         params = params.replace(alpha=2.0, beta3=3.0, rho=0.2, xi=0.2)
-    return pre._replace(params=params, config=config, notes=pre.notes + "; turn-aware cost")
+    return pre._replace(params=params, config=config,
+                        notes=pre.notes + ("; turn-aware cost" if cost == "turn" else "; clearance cost (set w_clear)"))
 
 
 def _preset(name: str, problem: Problem | None, cost: str) -> Preset:
