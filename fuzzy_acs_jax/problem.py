@@ -788,15 +788,19 @@ def _segment_clearance(xy, nbr, valid, dist, robot_radius: float):
     if rows.size == 0:
         return out
     d = vec[rows, cols]
-    h, w = dist.shape
-    uniq, inv = np.unique(d, axis=0, return_inverse=True)
-    inv = inv.reshape(-1)
-    for u, (dx, dy) in enumerate(uniq):
-        sel = np.flatnonzero(inv == u)
-        cells = segment_cells(int(dx), int(dy))                             # [c, 2] (x, y)
-        px = np.clip(xy[rows[sel], 0][:, None] + cells[None, :, 0], 0, w - 1)
-        py = np.clip(xy[rows[sel], 1][:, None] + cells[None, :, 1], 0, h - 1)
-        out[rows[sel], cols[sel]] = dist[py, px].min(axis=1)
+    w = dist.shape[1]
+    flat = np.ascontiguousarray(dist).ravel()
+    base = xy[:, 1].astype(np.int64) * w + xy[:, 0]
+    half = int(np.abs(d).max())
+    code = (d[:, 0] + half) * (2 * half + 1) + (d[:, 1] + half)        # one integer per offset
+    order = np.argsort(code, kind="stable")
+    uniq, start = np.unique(code[order], return_index=True)
+    for u, lo, hi in zip(uniq, start, np.append(start[1:], len(order))):
+        sel = order[lo:hi]
+        dx, dy = int(u // (2 * half + 1) - half), int(u % (2 * half + 1) - half)
+        cells = segment_cells(dx, dy)                                       # [c, 2] (x, y)
+        # the touched pixels lie in the box of the two end pixels, inside the map: no clipping
+        out[rows[sel], cols[sel]] = flat[base[rows[sel]][:, None] + (cells[:, 1] * w + cells[:, 0])[None, :]].min(axis=1)
     return np.where(valid, np.minimum(out - robot_radius, 1e6), 0.0)
 
 
