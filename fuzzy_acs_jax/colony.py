@@ -62,6 +62,7 @@ class IterationMetrics(NamedTuple):
     arrived: jax.Array           # f32[] share of ants that reached the goal
     moves: jax.Array             # i32[] moves made by all ants (the walk's useful work; with
                                  #       dead_end="backtrack" the forward moves, popped ones included)
+    aux: object = None           # what a ``path_cost`` hook reports besides its costs (None without one)
 
 
 class ColonyResult(NamedTuple):
@@ -343,8 +344,14 @@ def init(graph: MoveGraph, params: Params, config: ColonyConfig, key) -> ColonyS
         key=key, iteration=jnp.int32(0))
 
 
-def step(graph: MoveGraph, params: Params, state: ColonyState, config: ColonyConfig):
+def step(graph: MoveGraph, params: Params, state: ColonyState, config: ColonyConfig, path_cost=None):
     """One iteration: walk, local search, global update. Returns (ColonyState, IterationMetrics).
+
+    ``path_cost``: optional ``f(nodes i32[A, S + 1], slots i32[A, S], ok bool[A], cost f32[A])
+    -> (cost f32[A], aux)`` that replaces the ants' costs after the local search, before the
+    iteration-best and global-best choices and the global update (so its cost is what the
+    pheromone is deposited for); ``aux`` (any pytree) is kept in ``IterationMetrics.aux``. The
+    closed-loop colony (:mod:`closed_loop`) passes the robot's driven cost here.
 
     ``state`` holds the attractiveness and the weights ``alpha log tau + log eta`` of the params
     given to :func:`init`: a new alpha, beta or membership setting needs a new init; rho, xi, q0,
@@ -364,6 +371,9 @@ def step(graph: MoveGraph, params: Params, state: ColonyState, config: ColonyCon
     if config.cost == "turn":  # the same definition as turn_cost.path_cost and turn_optimum
         length = jax.vmap(lambda p, s: path_cost_jnp(graph, p, params.w_turn, params.w_moves, s).cost)(nodes, slots)
     cost = jnp.where(w.ok, length, jnp.inf)                       # [A]
+    aux = None
+    if path_cost is not None:
+        cost, aux = path_cost(nodes, slots, w.ok, cost)
     i = jnp.argmin(cost)
     ib = BestPath(nodes[i], slots[i], cost[i])
     better = ib.length < state.best.length
@@ -375,13 +385,15 @@ def step(graph: MoveGraph, params: Params, state: ColonyState, config: ColonyCon
                           lambda p: updates.renormalise(p, params.alpha), lambda p: p, ph)
     metrics = IterationMetrics(best_length=gb.length, iter_best_length=ib.length, n_paths=_distinct(nodes),
                                arrived=jnp.mean(w.ok.astype(jnp.float32)),
-                               moves=(jnp.sum(w.slots >= 0) if w.n_fwd is None else jnp.sum(w.n_fwd)).astype(jnp.int32))
+                               moves=(jnp.sum(w.slots >= 0) if w.n_fwd is None else jnp.sum(w.n_fwd)).astype(jnp.int32),
+                               aux=aux)
     return ColonyState(ph, state.log_eta, gb, state.key, state.iteration + 1), metrics
 
 
-def run(graph: MoveGraph, params: Params, state: ColonyState, config: ColonyConfig, n_iters: int):
+def run(graph: MoveGraph, params: Params, state: ColonyState, config: ColonyConfig, n_iters: int,
+        path_cost=None):
     """``n_iters`` steps as one ``lax.scan``: (state, IterationMetrics with leading axis n_iters)."""
-    return jax.lax.scan(lambda s, _: step(graph, params, s, config), state, None, length=n_iters)
+    return jax.lax.scan(lambda s, _: step(graph, params, s, config, path_cost), state, None, length=n_iters)
 
 
 def result(graph: MoveGraph, state: ColonyState, metrics: IterationMetrics | None = None) -> ColonyResult:

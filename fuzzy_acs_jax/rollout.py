@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -23,7 +24,7 @@ from .kinematics import DiffDrive
 
 Array = jax.Array
 
-__all__ = ["Metrics", "Trajectory", "rollout", "rollout_batch", "smoothness"]
+__all__ = ["Metrics", "Trajectory", "DriveResult", "rollout", "rollout_batch", "drive", "smoothness"]
 
 
 @jax.tree_util.register_dataclass
@@ -175,6 +176,68 @@ def _rollout_core(wx, wy, n_valid, start, params, robot, config, distance_px, re
     metrics = _metrics(ys, start, final_pose, final_done, geo.goal, dt, clearance)
     traj = (ys["pose"], ys["cmd"], ys["wheels"], ys["la"], ys["xte"], ys["done"])
     return traj, metrics
+
+
+class DriveResult(NamedTuple):
+    """What :func:`drive` returns per robot (batch axes *B, as its inputs).
+
+    Attributes:
+        reached: bool[*B] within the goal radius before stopping.
+        collided: bool[*B] the footprint's clearance went below 0 (the robot stopped there).
+        steps: i32[*B] steps driven (controller calls) until it stopped.
+        min_clearance_m: f32[*B] min footprint clearance over the start and the driven poses [m].
+        loop_steps: i32[] iterations of the shared loop (the slowest robot's steps).
+    """
+
+    reached: Array
+    collided: Array
+    steps: Array
+    min_clearance_m: Array
+    loop_steps: Array
+
+
+def drive(wx, wy, n_valid, start, params: PursuitParams, robot: DiffDrive, config: PursuitConfig,
+          distance_px, resolution_m, active=None) -> DriveResult:
+    """The rollout's metrics only, in a ``lax.while_loop`` that ends when every robot has stopped.
+
+    The same step as :func:`rollout` (controller, wheel limits, integration, goal check), in the
+    feature-first / batch-last layout of :func:`rollout_batch` (wx f32[M, *B], start f32[3, *B],
+    params / robot leaves f32[] or f32[*B]). A robot stops at its goal, at its first collision
+    (a collided run has no further use to a planner that rejects it) or after ``config.horizon``
+    steps; the loop ends when all have stopped, so a batch costs its slowest robot's steps, not
+    the horizon. Robots with ``active`` False (bool[*B]) never move and report nothing reached.
+    Up to a robot's stop, ``reached``, ``steps`` and ``min_clearance_m`` equal
+    :func:`rollout_batch`'s metrics (tested); a collided robot's clearance is its minimum up to
+    the collision, negative as the scan's.
+    """
+    geo = geometry(wx, wy, n_valid)
+    clearance = _clearance_fn(robot, distance_px, resolution_m, wx.dtype)
+    batch = wx.shape[1:]
+    active = jnp.ones(batch, bool) if active is None else jnp.broadcast_to(active, batch)
+
+    def within_goal(p):
+        return hypot(p[0] - geo.goal[0], p[1] - geo.goal[1]) <= params.goal_radius_m
+
+    clear0 = clearance(start)
+    reached0 = active & within_goal(start)
+    stopped0 = ~active | reached0 | (clear0 < 0)
+
+    def body(c):
+        t, pose, state, reached, stopped, steps, min_clear = c
+        moving = ~stopped
+        v, omega, _, new_state, _ = controller(pose, state, geo, params, config)
+        v, omega = kinematics.clamp_twist(v, omega, robot, config.wheel_clamp)
+        pose = jnp.where(moving, kinematics.step(pose, v, omega, config.dt, config.integrator), pose)
+        state = jax.tree.map(lambda n, o: jnp.where(moving, n, o), new_state, state)
+        min_clear = jnp.where(moving, jnp.minimum(min_clear, clearance(pose)), min_clear)
+        reached = reached | (moving & within_goal(pose))
+        return (t + 1, pose, state, reached, stopped | reached | (min_clear < 0), steps + moving, min_clear)
+
+    carry = (jnp.int32(0), start, initial_state(wx, wy), reached0, stopped0, jnp.zeros(batch, jnp.int32), clear0)
+    t, _, _, reached, _, steps, min_clear = jax.lax.while_loop(
+        lambda c: (c[0] < config.horizon) & ~jnp.all(c[4]), body, carry)
+    return DriveResult(reached=reached, collided=active & (min_clear < 0), steps=steps,
+                       min_clearance_m=min_clear, loop_steps=t)
 
 
 def _check_shape(shape, expected, name):
