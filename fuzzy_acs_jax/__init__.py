@@ -19,11 +19,14 @@ The pipeline follows the data, one module per stage:
 * :mod:`~fuzzy_acs_jax.controller` - the pure pursuit law (MATLAB and geometric modes, regulation)
 * :mod:`~fuzzy_acs_jax.rollout` - the ``lax.scan`` rollout, the batch layout, metrics
 * :mod:`~fuzzy_acs_jax.following` - ``follow(plan)`` -> :class:`FollowResult` (JSON, figures, GIF)
+* :mod:`~fuzzy_acs_jax.navigate` - ``navigate(map, start, goal)`` = plan -> refine -> follow ->
+  :class:`NavigateResult` (the verdict: reached, collided, time, clearance, length driven)
 """
 from .colony import ColonyResult, run_colony, solve
 from .following import FollowResult, follow
 from .kinematics import DiffDrive
 from .maps import OccupancyMap, builtin_map, load_map, load_scen
+from .navigate import NavigateResult, navigate
 from .optimum import optimal_path
 from .params import ColonyConfig, Params
 from .planner import PlanResult, plan, plan_problem
@@ -36,7 +39,7 @@ from .study_spec import Query, StudySpec, load_spec
 
 __version__ = "0.1.0"
 
-__all__ = ["ColonyConfig", "ColonyResult", "DiffDrive", "FollowResult", "OccupancyMap", "Params", "PlanResult",
-           "Problem", "PursuitConfig", "PursuitParams", "build_problem", "builtin_map", "follow", "get_preset",
-           "load_map", "load_scen", "optimal_path", "plan", "plan_problem", "run_colony", "solve", "sweep",
-           "Query", "StudySpec", "load_spec", "run_study", "load_results"]
+__all__ = ["ColonyConfig", "ColonyResult", "DiffDrive", "FollowResult", "NavigateResult", "OccupancyMap", "Params",
+           "PlanResult", "Problem", "PursuitConfig", "PursuitParams", "build_problem", "builtin_map", "follow",
+           "get_preset", "load_map", "load_scen", "navigate", "optimal_path", "plan", "plan_problem", "run_colony",
+           "solve", "sweep", "Query", "StudySpec", "load_spec", "run_study", "load_results"]

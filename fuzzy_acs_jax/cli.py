@@ -5,6 +5,8 @@
     fuzzy-acs plan ../shared/maps/movingai/arena.map --start 1 10 --goal 38 6 --spacing 1 --radius 10
     fuzzy-acs follow --plot follow.png --gif follow.gif --json follow.json
     fuzzy-acs follow --waypoints plan.json --lookahead 0.15
+    fuzzy-acs navigate --refine shortcut --json nav.json --plot nav.png --gif nav.gif
+    fuzzy-acs navigate ../shared/maps/movingai/arena.map --start 1 10 --goal 38 6 --spacing 1 --radius 10 --resolution 0.05
 
 Every value (the output file names and formats included) is checked before anything compiles or
 is written; a bad one exits with status 2 and one line on stderr naming it. An unreachable goal
@@ -50,10 +52,12 @@ Fuzzy-Ant Colony System path planning for nonholonomic mobile robots (JAX).
 
   fuzzy-acs plan      plan a path on a map, report its length (and the gap to the exact optimum)
   fuzzy-acs follow    plan (or read a plan) and drive a differential-drive robot along it
+  fuzzy-acs navigate  plan, refine and follow in one measured run: reached, collided, time to goal,
+                      minimum clearance, length driven, cross-track error
   fuzzy-acs study     run a declared study (maps x queries x grid x seeds) into a folder, and report it
 
-With no MAP both use the built-in 379 x 275 px map (1 px = 2 cm), start (50, 50), goal (250, 250).
-Run 'fuzzy-acs plan --help' or 'fuzzy-acs follow --help' for the options.
+With no MAP they use the built-in 379 x 275 px map (1 px = 2 cm), start (50, 50), goal (250, 250).
+Run 'fuzzy-acs plan --help', 'fuzzy-acs follow --help' or 'fuzzy-acs navigate --help' for the options.
 """
 
 _PLAN_HELP = """\
@@ -63,7 +67,10 @@ Units: coordinates, spacing and radii are pixels: x = column, y = row counted fr
 of the file (MovingAI convention). With no MAP the built-in 379 x 275 px map (1 px = 2 cm) is used
 with the thesis's start (50, 50) and goal (250, 250). MAP may be an image (PNG/PGM/BMP, dark =
 obstacle, see --threshold), a ROS map_server YAML, a MovingAI .map or a 0/1 text matrix
-(1 = obstacle); with a MAP, --start and --goal are required.
+(1 = obstacle); with a MAP, --start and --goal are required. Maps that carry no resolution
+(MovingAI, matrices: 1 m per cell; plain images: 2 cm per pixel) take --resolution M (m/px); a ROS
+YAML and the built-in map carry their own (a different --resolution is an error). The printed
+line names the resolution and the robot radius used.
 
 Presets: 'thesis' (the thesis's settings: 10 ants, 100 iterations, rho 0.05, alpha 2, cap 10),
 'default' (the best settings found: goal-aware term, local search), 'acs1997', 'mmas'.
@@ -86,6 +93,46 @@ Units: map coordinates in pixels; the controller in metres and seconds (--lookah
 m/s, --max-omega rad/s, --goal-radius m, --dt s); the trajectory in the JSON in map pixels
 [x, y, theta (rad)], one pose per step until the goal. A plan that finds no path prints
 "nothing to follow" and exits 0; a --waypoints file of a failed plan is an error (status 2).
+With --waypoints the map's resolution is the plan file's (its "resolution_m") unless --resolution
+is given.
+"""
+
+_NAVIGATE_HELP = """\
+Plan a path (as 'fuzzy-acs plan' does, same options; --refine to shorten it any-angle), then
+drive the thesis's differential-drive robot (40 cm diameter) along it with pure pursuit (as
+'fuzzy-acs follow' does, same options), and report the verdict.
+
+The robot planned for is the robot that drives: by default the obstacles are inflated by its
+20 cm footprint radius in the map's resolution on every map (plan alone uses 0 px on MovingAI
+and matrix maps); --robot-radius PX overrides the planning radius only (a path planned for a
+smaller radius than the footprint's is checked against the footprint: an error naming the segment
+unless --allow-collisions, which then drives it and reports any collision).
+
+Units: map coordinates, spacing and radii in pixels; the controller in metres and seconds
+(--lookahead m, --speed m/s, --max-omega rad/s, --goal-radius m, --dt s). --resolution M gives
+metres per pixel to maps that carry none (MovingAI and matrices default to 1 m per cell, plain
+images to 2 cm per pixel); a ROS YAML and the built-in map carry their own (a different value is
+an error). The printed line names the resolution and the robot radius used.
+
+Prints one line: reached or not, the time to the goal, the length driven, the maximum
+cross-track error, the footprint's minimum clearance (COLLISION when negative), the resolution,
+the robot radius and the times. --json writes, in this order: "reached", "collided",
+"time_to_goal_s", "min_clearance_m", "path_length_m" (driven, m), "cross_track_max_m",
+"resolution_m", "robot_radius_m", "reason" (empty on a clean arrival), then "plan" and "follow"
+(the JSON 'fuzzy-acs plan' and 'fuzzy-acs follow' write; "follow" is null when the plan found no
+path), "timing" (load_s, plan_s, follow_s, total_s), "versions" and "provenance". Numbers that do
+not exist (no path, goal not reached) are null, never NaN. --plot and --gif draw the follow figure
+and animation (the plan figure, still, when there is no path).
+"""
+
+_NAVIGATE_EXIT = """\
+exit status:
+  0  done, whatever the verdict: also when the robot does not reach the goal or collides
+     ("reached": false / "collided": true) and when the planner finds no path (then "follow" is
+     null, "reason" says why and the "plan" section has success: false)
+  2  bad input: one line on stderr names the value and the allowed range (the arguments, output
+     names and formats included, are checked before anything is computed or written)
+  1  an unexpected internal error (please report it, with the command line)
 """
 
 
@@ -139,6 +186,13 @@ def _fraction(name):
     return parse
 
 
+def _resolution(text):
+    v = _number("--resolution")(text)
+    if not (0.0 < v < float("inf")):
+        raise argparse.ArgumentTypeError(f"--resolution must be a finite number > 0 (metres per pixel), got {text}")
+    return v
+
+
 def _seed(text):
     try:
         v = int(text)
@@ -171,9 +225,14 @@ def _add_planning_args(p):
                    help="lattice spacing in px, >= 1 (default 10)")
     p.add_argument("--radius", type=_number("--radius"), default=150.0,
                    help="reach radius of one move in px, >= spacing (default 150)")
+    p.add_argument("--resolution", type=_resolution, default=None, metavar="M",
+                   help="metres per pixel, > 0, for maps that carry none: MovingAI .map and matrix maps (else 1 m "
+                        "per cell), plain images (else 0.02 m per pixel); a ROS YAML and the built-in map carry "
+                        "their own (a different value is an error)")
     p.add_argument("--robot-radius", type=_number("--robot-radius"), default=None,
                    help="robot radius in px for obstacle inflation (default: 20 cm in the map's resolution, "
-                        "i.e. 10 px on the built-in map; 0 for MovingAI and matrix maps)")
+                        "i.e. 10 px on the built-in map; 0 for MovingAI and matrix maps unless --resolution is "
+                        "given; navigate: the driving robot's 20 cm on every map)")
     p.add_argument("--contact", choices=CONTACTS, default=None,
                    help="contact convention of the collision rule: 'forbidden' (default): a move may not touch a "
                         "blocked pixel's square, edges and corners included (a zero-clearance contact is a "
@@ -218,6 +277,27 @@ def _add_planning_args(p):
                         "lattice_waypoints keep the colony's; the gap to the optimum stays the lattice path's")
 
 
+def _add_follow_args(p):
+    """The pure pursuit and rollout options 'follow' and 'navigate' share (metres, seconds, radians)."""
+    p.add_argument("--lookahead", type=_number("--lookahead"), default=0.2, help="lookahead distance in m, > 0 (default 0.2)")
+    p.add_argument("--speed", type=_number("--speed"), default=0.3, help="linear speed in m/s, > 0 (default 0.3)")
+    p.add_argument("--max-omega", type=_number("--max-omega"), default=2.0,
+                   help="angular speed limit in rad/s, > 0 (default 2)")
+    p.add_argument("--goal-radius", type=_number("--goal-radius"), default=0.1,
+                   help="stop within this distance of the goal, m, > 0 (default 0.1)")
+    p.add_argument("--dt", type=_number("--dt"), default=0.1, help="time step in s, > 0 (default 0.1, MATLAB's)")
+    p.add_argument("--horizon", type=_positive_int("--horizon"),
+                   help="steps, >= 1 (default: three times the path's driving time, at least 1000)")
+    p.add_argument("--mode", choices=("matlab", "geometric"), default="matlab",
+                   help="matlab: omega = 2 sin(alpha) / L_d (MATLAB's controllerPurePursuit); geometric: times v "
+                        "(default matlab)")
+    p.add_argument("--integrator", choices=("exact", "euler"), default="exact",
+                   help="exact arc about the ICC (thesis) or forward Euler (MATLAB's example robot) (default exact)")
+    p.add_argument("--allow-collisions", action="store_true",
+                   help="follow waypoints even where a segment crosses an obstacle inflated by the robot radius "
+                        "(by default that is an error naming the segment)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     raw = argparse.RawDescriptionHelpFormatter
     parser = _Parser(prog="fuzzy-acs", description=_TOP_HELP, epilog=_EXIT_CODES, formatter_class=raw)
@@ -238,28 +318,26 @@ def build_parser() -> argparse.ArgumentParser:
     _add_planning_args(f)
     f.add_argument("--waypoints", metavar="PLAN.json", help="follow the waypoints of a 'fuzzy-acs plan --json' file "
                    "instead of planning (its map is used unless MAP is given; the planning options are then unused)")
-    f.add_argument("--lookahead", type=_number("--lookahead"), default=0.2, help="lookahead distance in m, > 0 (default 0.2)")
-    f.add_argument("--speed", type=_number("--speed"), default=0.3, help="linear speed in m/s, > 0 (default 0.3)")
-    f.add_argument("--max-omega", type=_number("--max-omega"), default=2.0,
-                   help="angular speed limit in rad/s, > 0 (default 2)")
-    f.add_argument("--goal-radius", type=_number("--goal-radius"), default=0.1,
-                   help="stop within this distance of the goal, m, > 0 (default 0.1)")
-    f.add_argument("--dt", type=_number("--dt"), default=0.1, help="time step in s, > 0 (default 0.1, MATLAB's)")
-    f.add_argument("--horizon", type=_positive_int("--horizon"),
-                   help="steps, >= 1 (default: three times the path's driving time, at least 1000)")
-    f.add_argument("--mode", choices=("matlab", "geometric"), default="matlab",
-                   help="matlab: omega = 2 sin(alpha) / L_d (MATLAB's controllerPurePursuit); geometric: times v "
-                        "(default matlab)")
-    f.add_argument("--integrator", choices=("exact", "euler"), default="exact",
-                   help="exact arc about the ICC (thesis) or forward Euler (MATLAB's example robot) (default exact)")
-    f.add_argument("--allow-collisions", action="store_true",
-                   help="follow waypoints even where a segment crosses an obstacle inflated by the robot radius "
-                        "(by default that is an error naming the segment)")
+    _add_follow_args(f)
     f.add_argument("--json", metavar="OUT", help="write reached, collided, the metrics and the trajectory as JSON")
     f.add_argument("--plot", metavar="OUT.png", help="write a figure: map, path, trajectory with footprints, start, "
                    "goal, first collision, v and omega (format from the extension, e.g. .png .pdf .svg)")
     f.add_argument("--gif", metavar="OUT.gif", help="write an animation of the robot driving (.gif, Pillow)")
     f.add_argument("--quiet", action="store_true", help="print nothing but errors")
+
+    n = sub.add_parser("navigate", help="plan, refine and follow in one run, and report the verdict",
+                       description=_NAVIGATE_HELP, epilog=_NAVIGATE_EXIT, formatter_class=raw)
+    _add_planning_args(n)
+    _add_follow_args(n)
+    n.add_argument("--optimal", action="store_true", help="also compute the exact lattice optimum and the gap to it")
+    n.add_argument("--json", metavar="OUT", help="write the verdict, then the plan and follow sections, as JSON "
+                   "(written atomically; folders are created)")
+    n.add_argument("--plot", metavar="OUT.png", help="write the follow figure: map, path, trajectory with footprints, "
+                   "start, goal, first collision, v and omega (the plan figure when there is no path; format from "
+                   "the extension, e.g. .png .pdf .svg)")
+    n.add_argument("--gif", metavar="OUT.gif", help="write an animation of the robot driving (.gif, Pillow; one still "
+                   "frame of the plan figure when there is no path)")
+    n.add_argument("--quiet", action="store_true", help="print nothing but errors")
     _add_study_parsers(sub, raw)
     return parser
 
@@ -522,18 +600,40 @@ def _parse_overrides(items):
     return out
 
 
+def _planning_kwargs(args, progress: _Progress) -> dict:
+    """The keywords of ``planner.plan`` (and ``navigate``) from the shared planning options."""
+    kwargs = _parse_overrides(args.param)
+    return dict(resolution_m=args.resolution, spacing=args.spacing, radius=args.radius,
+                robot_radius=args.robot_radius, contact=args.contact or CONTACTS[0], nodes=args.nodes,
+                cost=args.cost, preset=args.preset, seed=args.seed, refine=args.refine or False,
+                n_ants=args.ants, n_iters=args.iters, max_steps=args.max_steps, progress=progress.stage, **kwargs)
+
+
 def _plan_from_args(args, m, optimal: bool, progress: _Progress):
-    """``planner.plan`` with the planning options both subcommands share (m: the loaded MAP or None)."""
+    """``planner.plan`` with the planning options the subcommands share (m: the loaded MAP or None)."""
     from .planner import plan
 
-    kwargs = _parse_overrides(args.param)
-    kwargs["progress"] = progress.stage
+    kwargs = _planning_kwargs(args, progress)
     progress.stage("planning (building the lattice, compiling and running the colony)")
-    return plan(m, args.start, args.goal, spacing=args.spacing, radius=args.radius,
-                robot_radius=args.robot_radius, contact=args.contact or CONTACTS[0], nodes=args.nodes,
-                cost=args.cost, preset=args.preset,
-                seed=args.seed, optimal=optimal, refine=args.refine or False,
-                n_ants=args.ants, n_iters=args.iters, max_steps=args.max_steps, **kwargs)
+    return plan(m, args.start, args.goal, optimal=optimal, **kwargs)
+
+
+def _load_map_arg(args, path, resolution_m=None):
+    """The map file ``path`` read with --threshold, at --resolution (else ``resolution_m``); None for no path."""
+    from . import maps as maps_lib
+    from .planner import with_resolution
+
+    if path is None:
+        return None
+    return with_resolution(maps_lib.load_map(path, threshold=args.threshold),
+                           args.resolution if args.resolution is not None else resolution_m)
+
+
+def _error(command: str, err: Exception) -> int:
+    """The one line on stderr for bad input; status 2."""
+    text = str(err).replace("pass allow_collisions=True", "pass --allow-collisions")
+    print(f"fuzzy-acs {command}: error: {text}", file=sys.stderr)
+    return 2
 
 
 def _cmd_plan(args) -> int:
@@ -544,11 +644,10 @@ def _cmd_plan(args) -> int:
         _check_planning(args)
         _check_outputs(args)
         with _Progress("plan", not args.quiet) as progress:
-            m = maps_lib.load_map(args.map, threshold=args.threshold) if args.map is not None else None
+            m = _load_map_arg(args, args.map)
             res = _plan_from_args(args, m, args.optimal, progress)
     except (_UsageError, maps_lib.MapError, ProblemError, ValueError) as err:
-        print(f"fuzzy-acs plan: error: {err}", file=sys.stderr)
-        return 2
+        return _error("plan", err)
     return _emit(res, args, "plan")
 
 
@@ -595,18 +694,20 @@ def _load_waypoints(path):
         raise _UsageError(f"--waypoints {path!r}: its problem.contact must be one of "
                           f"{', '.join(repr(c) for c in CONTACTS)}, got {contact!r}")
     map_path = problem.get("map") if isinstance(problem, dict) else None
-    return wp, map_path, contact
+    res = data.get("resolution_m")
+    if res is not None and (isinstance(res, bool) or not isinstance(res, (int, float)) or not 0 < res < float("inf")):
+        raise _UsageError(f"--waypoints {path!r}: its resolution_m must be a number > 0 (metres per pixel), got {res!r}")
+    return wp, map_path, contact, res
 
 
 def _check_any_angle(path, m, contact) -> bool:
     """An any-angle (refined) path checked with the exact collision rule; True when it was.
 
-    ``follow`` checks segments between waypoints rounded to pixel centres, right for lattice
-    paths; a refined path's points lie between pixel centres (on the 1/64 px grid), where rounding
-    can reject a good segment or pass a bad one. Such a path is checked here instead, exactly
-    (``geometry.segments_feasible``), on the same inflated map and with the same contact convention
-    ``follow`` would use, and ``follow`` is then told not to check again. Lattice paths and points
-    off that grid return False: ``follow`` checks them as before.
+    ``follow`` itself checks such points with the same exact rule (``following.check_segments``
+    snaps them to the 1/64 px grid), so this check only comes first, on the same inflated map and
+    with the same contact convention, to name ``--allow-collisions`` in the error; ``follow`` is
+    then told not to check again. Lattice paths and points off that grid return False: ``follow``
+    checks them. (``navigate`` leaves the whole check to ``follow``.)
     """
     import numpy as np
 
@@ -643,38 +744,65 @@ def _cmd_follow(args) -> int:
         if not args.waypoints:
             _check_planning(args)
         _check_outputs(args)
-        wp = map_path = None
+        wp = map_path = res_m = None
         contact = None  # a plan made here is checked with its own convention
         if args.waypoints:
-            wp, map_path, contact = _load_waypoints(args.waypoints)
+            wp, map_path, contact, res_m = _load_waypoints(args.waypoints)
             if args.contact is not None and args.contact != contact:
                 raise _UsageError(f"--contact {args.contact} but the plan in {args.waypoints} was made with contact "
                                   f"{contact}: leave --contact out to check it with the plan's convention")
         params = PursuitParams(lookahead_m=args.lookahead, v_m_s=args.speed, max_omega=args.max_omega,
                                goal_radius_m=args.goal_radius)
         with _Progress("follow", not args.quiet) as progress:
-            m = maps_lib.load_map(args.map, threshold=args.threshold) if args.map else None
             if wp is not None:
-                if m is None and map_path and not os.path.exists(map_path):
+                if args.map is None and map_path and not os.path.exists(map_path):
                     raise _UsageError(f"the map of the plan in {args.waypoints}, {map_path!r}, does not exist; "
                                       "give it as MAP")
-                if m is None:
-                    m = maps_lib.load_map(map_path, threshold=args.threshold) if map_path else maps_lib.builtin_map()
+                m = _load_map_arg(args, args.map or map_path, res_m)
+                if m is None:  # the built-in map
+                    from .planner import with_resolution
+
+                    m = with_resolution(maps_lib.builtin_map(), args.resolution or res_m)
                 path = wp
             else:
+                m = _load_map_arg(args, args.map)
                 path = _plan_from_args(args, m, False, progress)
                 if not path.success:
                     if not args.quiet:
                         print(f"nothing to follow: {path.reason}")
                     return 0
+                m = path.problem.map  # at --resolution
             allow = args.allow_collisions or _check_any_angle(path, m, contact)
             progress.stage("following the path (compiling and running the rollout)")
             res = follow(path, m, params=params, dt=args.dt, horizon=args.horizon, mode=args.mode,
                          integrator=args.integrator, allow_collisions=allow, contact=contact)
     except (_UsageError, maps_lib.MapError, ProblemError, ValueError) as err:
-        print(f"fuzzy-acs follow: error: {err}", file=sys.stderr)
-        return 2
+        return _error("follow", err)
     return _emit(res, args, "follow")
+
+
+def _cmd_navigate(args) -> int:
+    from . import DiffDrive, PursuitParams
+    from . import maps as maps_lib
+    from .navigate import navigate
+    from .problem import ProblemError
+
+    try:
+        _check_follow_numbers(args)
+        _check_planning(args)
+        _check_outputs(args)
+        params = PursuitParams(lookahead_m=args.lookahead, v_m_s=args.speed, max_omega=args.max_omega,
+                               goal_radius_m=args.goal_radius)
+        with _Progress("navigate", not args.quiet) as progress:
+            m = _load_map_arg(args, args.map)
+            progress.stage("planning (building the lattice, compiling and running the colony)")
+            res = navigate(m, args.start, args.goal, robot=DiffDrive(), pursuit=params, dt=args.dt,
+                           horizon=args.horizon, mode=args.mode, integrator=args.integrator,
+                           allow_collisions=args.allow_collisions, optimal=args.optimal,
+                           **_planning_kwargs(args, progress))
+    except (_UsageError, maps_lib.MapError, ProblemError, ValueError) as err:
+        return _error("navigate", err)
+    return _emit(res, args, "navigate")
 
 
 def main(argv=None) -> int:
@@ -691,6 +819,8 @@ def main(argv=None) -> int:
         return _cmd_plan(args)
     if args.command == "study":
         return _cmd_study(args)
+    if args.command == "navigate":
+        return _cmd_navigate(args)
     return _cmd_follow(args)
 
 

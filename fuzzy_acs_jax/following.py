@@ -25,7 +25,7 @@ from . import problem
 from .controller import PursuitConfig, PursuitParams
 from .io import finite_or_none, provenance, versions, write_json_atomic
 from .kinematics import DiffDrive
-from .planner import PlanResult
+from .planner import PlanResult, scale_text
 from .rollout import rollout
 from .validation import check_bool, check_range
 
@@ -83,13 +83,17 @@ class FollowResult:
         return bool(self.metrics["collided"])
 
     def summary(self) -> str:
+        """The one human line the CLI prints: the verdict, the numbers, the map's resolution and
+        the robot's footprint radius."""
         m = self.metrics
         state = "reached the goal" if m["reached"] else "did not reach the goal within the horizon"
         clear = m["min_clearance_m"]
         ctext = "" if clear is None else f", min clearance {100 * clear:.1f} cm{' (COLLISION)' if m['collided'] else ''}"
         t = "" if m["time_to_goal_s"] is None else f" in {m['time_to_goal_s']:.1f} s"
+        res = self.map.resolution_m
         return (f"robot {state}{t}, driven {m['executed_length_m']:.2f} m, max cross-track "
-                f"{100 * m['cross_track_max_m']:.1f} cm{ctext}")
+                f"{100 * m['cross_track_max_m']:.1f} cm{ctext}, at "
+                f"{scale_text(res, float(self.robot.footprint_radius_m) / res)}")
 
     def to_json(self) -> dict:
         def fields(obj):

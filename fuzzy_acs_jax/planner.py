@@ -13,6 +13,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+import os
 import time
 from typing import Callable
 
@@ -33,7 +34,8 @@ from .refine import RefineResult, refine_path
 from .attract import edge_cost
 from .turn_cost import TurnOptimumResult, path_cost, turn_optimum
 
-__all__ = ["PlanResult", "plan", "plan_problem", "REFINE_MODES"]
+__all__ = ["PlanResult", "plan", "plan_problem", "REFINE_MODES", "load_plan_map", "with_resolution",
+           "check_resolution", "default_robot_radius", "scale_text"]
 
 #: ``refine=`` values: off, the exact shortcut only, shortcut then the smooth pass (True = "continuous").
 REFINE_MODES = (False, "shortcut", "continuous", True)
@@ -116,11 +118,12 @@ class PlanResult:
         return np.zeros(0) if self.colony is None else np.asarray(self.colony.best_history)
 
     def summary(self) -> str:
-        """The one human line the CLI prints."""
+        """The one human line the CLI prints; it ends with the map's resolution and the robot radius."""
         t = self.timing
         timing = f"compile {t.get('compile_s', 0):.2f} s, run {t.get('run_s', 0) * 1e3:.1f} ms"
+        scale = ", at " + scale_text(self.problem.map.resolution_m, self.problem.robot_radius)
         if not self.success:
-            return f"no path: {self.reason} ({timing})"
+            return f"no path: {self.reason}{scale} ({timing})"
         if self.refined is None:
             line = f"length {self.length:.4f} px, {len(self.waypoints) - 1} moves"
         else:
@@ -137,7 +140,7 @@ class PlanResult:
             what = {"length": "lattice optimum", "turn": "turn-aware lattice optimum",
                     "clearance": "clearance-cost lattice optimum"}[self.config.cost]
             line += f", {what} {self.optimal_cost:.4f} ({which}gap {self.gap_percent:.3f} %)"
-        return line + f" ({timing})"
+        return line + f"{scale} ({timing})"
 
     def to_json(self) -> dict:
         col = self.colony
@@ -169,6 +172,7 @@ class PlanResult:
             "params": self.params.to_dict(),
             "config": self.config.to_dict(),
             "problem": self.problem.summary(),
+            "resolution_m": float(self.problem.map.resolution_m),
             "timing": dict(self.timing),
             "versions": versions(),
             "provenance": provenance(),
@@ -316,6 +320,7 @@ def plan(
     start=None,
     goal=None,
     *,
+    resolution_m: float | None = None,
     spacing: int = 10,
     radius: float = 150.0,
     robot_radius: float | None = None,
@@ -338,9 +343,15 @@ def plan(
       map: an :class:`maps.OccupancyMap`, a file path, or None for the built-in thesis-like map.
       start, goal: (x, y) pixels; default the thesis's (50, 50) and (250, 250) on the built-in
         map (required for any other map).
+      resolution_m: metres per pixel (finite, > 0) for a map that carries no resolution of its
+        own (MovingAI ``.map``, 0/1 matrices, plain images, arrays): it replaces the loader's
+        stand-in (1 m per cell for ``.map`` and matrices, 2 cm per pixel for images). A ROS YAML
+        and the built-in map carry their own: a different value there is a ValueError, an equal
+        one is accepted. See :func:`with_resolution`.
       spacing, radius: lattice spacing and reach radius, pixels.
-      robot_radius: pixels; default 20 cm in the map's resolution for the built-in map and maps
-        with a metric resolution (image, ROS), 0 for grid benchmarks (MovingAI, 0/1 matrices).
+      robot_radius: pixels; default 20 cm in the map's resolution for the built-in map, maps
+        with a metric resolution (image, ROS) and any map given ``resolution_m``; 0 for grid
+        benchmarks (MovingAI, 0/1 matrices) without ``resolution_m`` (:func:`default_robot_radius`).
       contact: the collision rule's contact convention: ``"forbidden"`` (default; a move may not
         touch a blocked pixel's square) or ``"allowed"`` (the any-angle benchmarks' rule: touching
         blocked squares' edges and corners is allowed, squeezing between two blocked squares is
@@ -378,16 +389,11 @@ def plan(
     check_refine(refine)
     if cost not in COSTS:
         raise ValueError(f"plan cost must be one of {', '.join(repr(c) for c in COSTS)}, got {cost!r}")
+    check_resolution(resolution_m, "plan")
     report = progress or (lambda text: None)
     t0 = time.perf_counter()
     report("loading the map")
-    m = maps_lib.builtin_map() if map is None else (map if isinstance(map, maps_lib.OccupancyMap)
-                                                    else maps_lib.load_map(map))
-    if map is None:
-        start = maps_lib.THESIS_START if start is None else start
-        goal = maps_lib.THESIS_GOAL if goal is None else goal
-    if start is None or goal is None:
-        raise ValueError("start and goal are required for a map other than the built-in one")
+    m, start, goal = load_plan_map(map, start, goal, resolution_m)
     values = {}
     for k, v in param_overrides.items():
         try:
@@ -402,7 +408,7 @@ def plan(
         raise ValueError("w_clear acts only under the clearance cost: pass cost='clearance' (--cost clearance) "
                          "or preset='safe'")
     if robot_radius is None:
-        robot_radius = default_robot_radius(m)
+        robot_radius = default_robot_radius(m, metric=True if resolution_m is not None else None)
     t1 = time.perf_counter()
     report("building the lattice and the moves")
     prob = build_problem(m, start, goal, spacing=spacing, radius=radius, robot_radius=robot_radius, contact=contact,
@@ -419,9 +425,80 @@ def plan(
     return res
 
 
-def default_robot_radius(m: maps_lib.OccupancyMap) -> float:
-    """20 cm (the thesis robot's 40 cm diameter) in pixels for metric maps, 0 for grid benchmarks."""
+def default_robot_radius(m: maps_lib.OccupancyMap, metric: bool | None = None) -> float:
+    """The default robot radius in pixels: 20 cm (the thesis robot's 40 cm diameter) in the map's
+    resolution for metric maps, 0 (a point robot) for grid benchmarks.
+
+    Args:
+      m: the map.
+      metric: True when the map's resolution is known to be metric (``plan(resolution_m=...)``
+        gave it one); None guesses from the map: MovingAI ``.map`` and 0/1 matrix files
+        (``.txt`` / ``.csv`` / ``.dat``) and maps of 0.5 m per pixel or coarser are grid benchmarks.
+    """
     src = (m.source or "").lower()
-    if src.endswith((".map", ".txt", ".csv", ".dat")) or m.resolution_m >= 0.5:
+    if not metric and (src.endswith((".map", ".txt", ".csv", ".dat")) or m.resolution_m >= 0.5):
         return 0.0
     return 0.20 / m.resolution_m
+
+
+def check_resolution(resolution_m, owner: str = "plan") -> float | None:
+    """``resolution_m`` as a float (None stays None); ValueError unless it is a finite number > 0."""
+    if resolution_m is None:
+        return None
+    try:
+        v = float(resolution_m)
+    except (TypeError, ValueError):
+        raise ValueError(f"{owner} resolution_m must be a number of metres per pixel, got {resolution_m!r}") from None
+    if isinstance(resolution_m, bool) or not (math.isfinite(v) and v > 0):
+        raise ValueError(f"{owner} resolution_m must be a finite number > 0 (metres per pixel), got {resolution_m!r}")
+    return v
+
+
+def _own_resolution(m: maps_lib.OccupancyMap) -> bool:
+    """True for maps that carry their resolution: a ROS YAML and the built-in map."""
+    src = m.source or ""
+    if src.lower().endswith((".yaml", ".yml")):
+        return True
+    return os.path.isfile(src) and os.path.realpath(src) == os.path.realpath(maps_lib.builtin_map_path())
+
+
+def with_resolution(m: maps_lib.OccupancyMap, resolution_m: float | None) -> maps_lib.OccupancyMap:
+    """The map at ``resolution_m`` metres per pixel (``m`` itself when None or already equal).
+
+    Maps without a resolution of their own (MovingAI ``.map``, 0/1 matrices, plain images,
+    arrays and generated maps) take the value; a ROS YAML and the built-in map carry theirs, and a
+    different value is a ValueError naming the file and both values.
+    """
+    res = check_resolution(resolution_m, "plan")
+    if res is None or math.isclose(res, m.resolution_m, rel_tol=1e-9, abs_tol=0.0):
+        return m
+    if _own_resolution(m):
+        what = "the built-in map" if not m.source.lower().endswith((".yaml", ".yml")) else "the ROS map"
+        raise ValueError(f"{what} {m.source!r} has its own resolution {m.resolution_m:g} m/px, but "
+                         f"resolution_m={res:g} (--resolution {res:g}) was given: leave it out for this map")
+    return dataclasses.replace(m, resolution_m=res)
+
+
+def load_plan_map(map, start, goal, resolution_m: float | None = None):
+    """The map ``plan`` plans on and its start and goal: (OccupancyMap, start, goal).
+
+    Args:
+      map: an OccupancyMap, a file path, or None for the built-in map.
+      start, goal: (x, y) px; default the thesis's on the built-in map, required on any other.
+      resolution_m: see :func:`with_resolution`.
+    """
+    m = maps_lib.builtin_map() if map is None else (map if isinstance(map, maps_lib.OccupancyMap)
+                                                    else maps_lib.load_map(map))
+    m = with_resolution(m, resolution_m)
+    if map is None:
+        start = maps_lib.THESIS_START if start is None else start
+        goal = maps_lib.THESIS_GOAL if goal is None else goal
+    if start is None or goal is None:
+        raise ValueError("start and goal are required for a map other than the built-in one")
+    return m, start, goal
+
+
+def scale_text(resolution_m: float, robot_radius_px: float) -> str:
+    """What a summary line says about the scale: ``"0.02 m/px, robot radius 10 px (0.20 m)"``."""
+    return (f"{float(resolution_m):g} m/px, robot radius {float(robot_radius_px):g} px "
+            f"({float(robot_radius_px) * float(resolution_m):.2f} m)")
