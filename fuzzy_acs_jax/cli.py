@@ -6,6 +6,7 @@
     fuzzy-acs follow --plot follow.png --gif follow.gif --json follow.json
     fuzzy-acs follow --waypoints plan.json --lookahead 0.15
     fuzzy-acs navigate --refine shortcut --json nav.json --plot nav.png --gif nav.gif
+    fuzzy-acs navigate --preset safe --closed-loop --lookahead 0.5
     fuzzy-acs navigate ../shared/maps/movingai/arena.map --start 1 10 --goal 38 6 --spacing 1 --radius 10 --resolution 0.05
 
 Every value (the output file names and formats included) is checked before anything compiles or
@@ -330,6 +331,11 @@ def build_parser() -> argparse.ArgumentParser:
     _add_planning_args(n)
     _add_follow_args(n)
     n.add_argument("--optimal", action="store_true", help="also compute the exact lattice optimum and the gap to it")
+    n.add_argument("--closed-loop", action="store_true",
+                   help="drive every ant's path with this robot and controller inside the colony (one XLA program): "
+                        "the colony keeps and reinforces the path the robot drives fastest with enough clearance "
+                        "(time to goal + a penalty below 5 cm clearance; a collision is never the best), then the "
+                        "robot follows it; use with --preset safe (its walk) or default. Not with --cost turn")
     n.add_argument("--json", metavar="OUT", help="write the verdict, then the plan and follow sections, as JSON "
                    "(written atomically; folders are created)")
     n.add_argument("--plot", metavar="OUT.png", help="write the follow figure: map, path, trajectory with footprints, "
@@ -799,7 +805,7 @@ def _cmd_navigate(args) -> int:
             res = navigate(m, args.start, args.goal, robot=DiffDrive(), pursuit=params, dt=args.dt,
                            horizon=args.horizon, mode=args.mode, integrator=args.integrator,
                            allow_collisions=args.allow_collisions, optimal=args.optimal,
-                           **_planning_kwargs(args, progress))
+                           closed_loop=args.closed_loop, **_planning_kwargs(args, progress))
     except (_UsageError, maps_lib.MapError, ProblemError, ValueError) as err:
         return _error("navigate", err)
     return _emit(res, args, "navigate")

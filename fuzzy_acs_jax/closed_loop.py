@@ -20,7 +20,9 @@ keep their meaning. A path the robot cannot follow without a collision is never 
 a colony none of whose paths the robot can drive reports no path, with that reason.
 
 >>> res = closed_loop.plan_closed_loop(problem, seed=0)       # the safe preset's walk
->>> res.plan.waypoints, res.time_to_goal_s, res.min_clearance_m
+>>> res.waypoints, res.closed_loop["time_to_goal_s"], res.closed_loop["min_clearance_m"]
+>>> plan(closed_loop=closed_loop.ClosedLoop())                 # the same through planner.plan
+>>> navigate(closed_loop=True)                                 # planned and followed by one robot
 
 The walk, the local search and the pheromone updates are the base preset's, unchanged
 (:func:`colony.step` with its ``path_cost`` hook).
@@ -39,7 +41,6 @@ import numpy as np
 
 from . import attract, colony, local_search as ls
 from . import maps as maps_lib
-from .colony import ColonyResult, check_problem_fits, check_seed
 from .controller import PursuitConfig, PursuitParams
 from .kinematics import DiffDrive
 from .params import ColonyConfig, Params
@@ -47,8 +48,8 @@ from .problem import MoveGraph, Problem
 from .rollout import drive
 from .validation import check_range, pytree_dataclass
 
-__all__ = ["LoopParams", "LoopStats", "ClosedLoopResult", "robot_cost", "make_closed_loop_solver",
-           "plan_closed_loop", "MATLAB_PURSUIT", "loop_config"]
+__all__ = ["LoopParams", "LoopStats", "ClosedLoop", "robot_cost", "make_closed_loop_solver", "run",
+           "plan_closed_loop", "default_horizon", "MATLAB_PURSUIT", "loop_config"]
 
 #: The controller the closed loop drives by default: MATLAB's controllerPurePursuit lookahead
 #: (0.5 m) at the thesis robot's 0.3 m/s (NOTES.md section 2).
@@ -183,44 +184,33 @@ def _compiled(config, pconfig, args):
     return _COMPILED[key]
 
 
-@dataclasses.dataclass(frozen=True, eq=False)
-class ClosedLoopResult:
-    """One closed-loop colony on the host.
+@dataclasses.dataclass(frozen=True)
+class ClosedLoop:
+    """How a planner runs the closed loop (``planner.plan(closed_loop=...)``).
 
     Attributes:
-      plan: a :class:`planner.PlanResult` of the best path (``cost`` is its cost under the base
-        preset's ``config.cost``; ``colony.best_length`` is the robot cost), so that
-        :func:`following.follow` and ``navigate`` take it as any plan.
-      robot_cost: the best path's robot cost [px] (module docstring); inf when none.
-      time_to_goal_s, min_clearance_m: what the robot did on the best path inside the colony
-        (None when none).
-      drivable: f32[I] share of each iteration's ants the robot drove to the goal cleanly.
-      robot_steps: robot steps simulated in the whole run; loop_steps: batched loop iterations.
-      loop: the :class:`LoopParams`; pconfig: the follower's static config.
-      timing: ``compile_s``, ``run_s``, ``robot_steps_per_s`` (robot steps / run_s), ``total_s``.
+      loop: the swept numbers (:class:`LoopParams`: controller, robot, margin, its weight).
+      dt, mode, integrator: the follower's static settings (as :func:`following.follow`).
+      horizon: the follower's step cap; None: three times the shortest path's driving time + 100
+        steps (:func:`default_horizon`). A robot not at its goal by then costs +inf.
     """
 
-    plan: object
-    robot_cost: float
-    time_to_goal_s: float | None
-    min_clearance_m: float | None
-    drivable: np.ndarray
-    robot_steps: int
-    loop_steps: int
-    loop: LoopParams
-    pconfig: PursuitConfig
-    timing: dict
+    loop: LoopParams = LoopParams()
+    dt: float = 0.1
+    mode: str = "matlab"
+    integrator: str = "exact"
+    horizon: int | None = None
 
-    @property
-    def success(self) -> bool:
-        return bool(self.plan.success)
+    def __post_init__(self):
+        if not isinstance(self.loop, LoopParams):
+            raise ValueError(f"ClosedLoop loop must be a closed_loop.LoopParams, got {type(self.loop).__name__}")
+        PursuitConfig(horizon=1000 if self.horizon is None else self.horizon, dt=self.dt, mode=self.mode,
+                      integrator=self.integrator)  # the values, by PursuitConfig's own checks
 
-    def summary(self) -> str:
-        if not self.success:
-            return f"closed loop: no path: {self.plan.reason}"
-        return (f"closed loop: length {self.plan.length:.2f} px, robot time to goal {self.time_to_goal_s:.1f} s, "
-                f"min clearance {100 * self.min_clearance_m:.1f} cm, {self.robot_steps} robot steps in "
-                f"{self.timing['run_s']:.2f} s ({self.timing['robot_steps_per_s'] / 1e6:.2f} M steps/s)")
+    def describe(self) -> str:
+        p, r = self.loop.pursuit, self.loop.robot
+        return (f"lookahead {float(p.lookahead_m):g} m, {float(p.v_m_s):g} m/s, footprint radius "
+                f"{float(r.footprint_radius_m):g} m")
 
 
 def default_horizon(problem: Problem, pursuit: PursuitParams, dt: float) -> int:
@@ -232,53 +222,19 @@ def default_horizon(problem: Problem, pursuit: PursuitParams, dt: float) -> int:
     return int(math.ceil(3.0 * length * problem.map.resolution_m / (float(pursuit.v_m_s) * dt))) + 100
 
 
-def plan_closed_loop(problem: Problem, params: Params | None = None, config: ColonyConfig | None = None, *,
-                     preset: str = "safe", loop: LoopParams = LoopParams(), seed: int = 0,
-                     horizon: int | None = None, dt: float = 0.1, mode: str = "matlab",
-                     integrator: str = "exact") -> ClosedLoopResult:
-    """Runs one closed-loop colony on a built problem (module docstring).
+def run(problem: Problem, params: Params, config: ColonyConfig, spec: ClosedLoop, seed: int, timing: dict):
+    """One closed-loop colony on the host: (ColonyResult, base cost float, info dict).
 
-    Args:
-      problem: :func:`problem.build_problem` (its map's resolution and robot radius; plan for
-        the robot that drives: ``robot_radius = loop.robot.footprint_radius_m / resolution``).
-      params, config: the base colony; default the ``preset``'s (``"safe"``: the clearance
-        cost's walk; ``"default"``: the length cost's).
-      loop: the controller, robot, margin and its weight.
-      seed: integer >= 0 (``jax.random.key(seed)``).
-      horizon: the follower's step cap (default three times the shortest path's driving time
-        + 100 steps); a robot not at its goal by then costs +inf.
-      dt, mode, integrator: the follower's static settings (as :func:`following.follow`).
-    Returns:
-      :class:`ClosedLoopResult`; no drivable path is a result (``plan.success`` False, the reason).
-    """
-    from .optimum import fewest_moves
-    from .planner import PlanResult
-    from .presets import get_preset
-
-    if not isinstance(problem, Problem):
-        raise ValueError(f"problem must be a fuzzy_acs_jax.Problem, got {type(problem).__name__}")
-    if not isinstance(loop, LoopParams):
-        raise ValueError(f"loop must be a closed_loop.LoopParams, got {type(loop).__name__}")
-    seed = check_seed(seed)
-    if params is None or config is None:
-        pre = get_preset(preset, problem)
-        params = pre.params if params is None else params
-        config = pre.config if config is None else config
-    check_problem_fits(problem.n_nodes, config)
-    t0 = time.perf_counter()
-    timing = {}
-    empty = np.zeros((0, 2))
-    h = fewest_moves(problem)
-    if h is None:
-        reason = f"the goal {problem.goal_xy} cannot be reached from {problem.start_xy} on the move graph"
-        pr = PlanResult(False, reason, math.inf, empty, None, None, None, problem, params, config, seed,
-                        preset, timing)
-        return ClosedLoopResult(pr, math.inf, None, None, np.zeros(0), 0, 0, loop, None, timing)
-    horizon = default_horizon(problem, loop.pursuit, dt) if horizon is None else horizon
-    pconfig = loop_config(config.max_steps, horizon, dt, mode, integrator)
+    ``info`` (``PlanResult.closed_loop``): ``robot_cost`` [px], ``time_to_goal_s`` and
+    ``min_clearance_m`` of the best path's drive inside the colony (None without one),
+    ``drivable`` (per iteration), ``robot_steps``, ``loop_steps``, ``robot_steps_per_s``,
+    ``horizon``, ``controller``. ``timing`` gains ``compile_s`` and ``run_s``."""
+    loop = spec.loop
+    horizon = default_horizon(problem, loop.pursuit, spec.dt) if spec.horizon is None else spec.horizon
+    pconfig = loop_config(config.max_steps, horizon, spec.dt, spec.mode, spec.integrator)
     dist = jnp.asarray(maps_lib.distance_field_px(problem.map.occupied), jnp.float32)
     res = jnp.float32(problem.map.resolution_m)
-    args = (problem.graph, params, jax.random.key(seed), loop, dist, res)
+    args = (problem.graph, params, jax.random.key(int(seed)), loop, dist, res)
     t = time.perf_counter()
     compiled = _compiled(config, pconfig, args)
     timing["compile_s"] = time.perf_counter() - t
@@ -287,26 +243,49 @@ def plan_closed_loop(problem: Problem, params: Params | None = None, config: Col
     timing["run_s"] = time.perf_counter() - t
     out, stats, base = jax.device_get((out, stats, base))
     robot_steps = int(np.sum(stats.robot_steps))
-    timing["robot_steps_per_s"] = robot_steps / max(timing["run_s"], 1e-9)
-    success = bool(out.success)
-    t_goal = clear = None
-    if success:
-        waypoints = np.asarray(out.best_xy[: int(out.n_moves) + 1], dtype=np.float64)
-        # the best path's own drive, for the report (the colony kept only its cost)
-        one = out.best_nodes[None, :]
-        _, _, d = jax.device_get(robot_cost(problem.graph, jnp.asarray(one), jnp.ones((1,), bool), loop, pconfig,
-                                            dist, res))
-        t_goal, clear = float(d.steps[0]) * dt, float(d.min_clearance_m[0])
-        length = float(np.sum(np.hypot(*np.diff(waypoints, axis=0).T)))
-        reason = ""
-    else:
-        waypoints, length = empty, math.inf
-        reason = (f"the robot (lookahead {float(loop.pursuit.lookahead_m):g} m, {float(loop.pursuit.v_m_s):g} m/s, "
-                  f"footprint radius {float(loop.robot.footprint_radius_m):g} m) drove none of the ants' paths to "
-                  f"the goal without a collision within {horizon} steps (share of arrived ants per iteration: "
-                  f"max {float(np.max(out.arrived)):.2f})")
-    timing["total_s"] = time.perf_counter() - t0
-    pr = PlanResult(success, reason, length, waypoints, None, None, out, problem, params, config, seed,
-                    f"{preset}+closed-loop", timing, cost=float(base) if success else math.inf)
-    return ClosedLoopResult(pr, float(out.best_length), t_goal, clear, np.asarray(stats.drivable), robot_steps,
-                            int(np.sum(stats.loop_steps)), loop, pconfig, timing)
+    info = {"robot_cost": float(out.best_length), "time_to_goal_s": None, "min_clearance_m": None,
+            "drivable": np.asarray(stats.drivable).tolist(), "robot_steps": robot_steps,
+            "loop_steps": int(np.sum(stats.loop_steps)), "robot_steps_per_s": robot_steps / max(timing["run_s"], 1e-9),
+            "horizon": horizon, "dt": spec.dt, "controller": spec.describe()}
+    if bool(out.success):  # the best path's own drive, for the report (the colony kept only its cost)
+        _, _, d = jax.device_get(robot_cost(problem.graph, jnp.asarray(out.best_nodes[None, :]),
+                                            jnp.ones((1,), bool), loop, pconfig, dist, res))
+        info.update(time_to_goal_s=float(d.steps[0]) * spec.dt, min_clearance_m=float(d.min_clearance_m[0]))
+    return out, float(base), info
+
+
+def no_drivable_path_reason(spec: ClosedLoop, info: dict, out) -> str:
+    return (f"the robot ({spec.describe()}) drove none of the ants' paths to the goal without a collision "
+            f"within {info['horizon']} steps (share of arrived ants per iteration: max {float(np.max(out.arrived)):.2f})")
+
+
+def plan_closed_loop(problem: Problem, params: Params | None = None, config: ColonyConfig | None = None, *,
+                     preset: str = "safe", loop: LoopParams = LoopParams(), seed: int = 0,
+                     horizon: int | None = None, dt: float = 0.1, mode: str = "matlab",
+                     integrator: str = "exact", optimal: bool = False, refine=False):
+    """Runs one closed-loop colony on a built problem (module docstring) -> :class:`planner.PlanResult`.
+
+    Args:
+      problem: :func:`problem.build_problem` (its map's resolution and robot radius; plan for
+        the robot that drives: ``robot_radius = loop.robot.footprint_radius_m / resolution``).
+      params, config: the base colony; default the ``preset``'s (``"safe"``: the clearance
+        cost's walk; ``"default"``: the length cost's).
+      loop, horizon, dt, mode, integrator: the robot inside the colony (:class:`ClosedLoop`).
+      seed, optimal, refine: as :func:`planner.plan_problem`.
+    Returns:
+      a :class:`planner.PlanResult` whose ``closed_loop`` dict has what the robot did
+      (:func:`run`); ``cost`` is the path's cost under ``config.cost``, ``colony.best_length``
+      the robot cost. No drivable path is a result (``success`` False, the reason).
+    """
+    from .planner import plan_problem
+    from .presets import get_preset
+
+    if not isinstance(problem, Problem):
+        raise ValueError(f"problem must be a fuzzy_acs_jax.Problem, got {type(problem).__name__}")
+    spec = ClosedLoop(loop, dt, mode, integrator, horizon)
+    if params is None or config is None:
+        pre = get_preset(preset, problem)
+        params = pre.params if params is None else params
+        config = pre.config if config is None else config
+    return plan_problem(problem, params, config, seed=seed, optimal=optimal, preset=f"{preset}+closed-loop",
+                        refine=refine, closed_loop=spec)

@@ -203,6 +203,7 @@ def navigate(
     n_iters: int | None = None,
     max_steps: int | None = None,
     progress: Callable[[str], None] | None = None,
+    closed_loop: bool = False,
     **param_overrides,
 ) -> NavigateResult:
     """Plans a path and follows it with pure pursuit; returns both results and the verdict.
@@ -231,6 +232,10 @@ def navigate(
       spacing, radius, contact, nodes, cost, preset, seed, optimal, n_ants, n_iters, max_steps,
       **param_overrides: as :func:`planner.plan`.
       progress: ``f(text)`` told what is being done (planning stages, then the rollout).
+      closed_loop: plan with the closed-loop colony (:mod:`closed_loop`): every ant's path is
+        driven inside the colony by this ``robot`` with this ``pursuit`` controller (and ``dt``,
+        ``mode``, ``integrator``), and the colony keeps the path the robot drives best; the same
+        robot then follows it here. Not with ``cost="turn"``.
 
     Returns:
       :class:`NavigateResult`. Bad input is a ValueError naming the value, raised before
@@ -241,6 +246,14 @@ def navigate(
     if not isinstance(pursuit, PursuitParams):
         raise ValueError(f"navigate pursuit must be a fuzzy_acs_jax.PursuitParams, got {type(pursuit).__name__}")
     check_bool("navigate", "allow_collisions", allow_collisions)
+    check_bool("navigate", "closed_loop", closed_loop)
+    loop = None
+    if closed_loop:
+        from .closed_loop import ClosedLoop, LoopParams
+
+        loop = ClosedLoop(LoopParams(pursuit=pursuit, robot=robot), dt=FOLLOW_DEFAULTS["dt"] if dt is None else dt,
+                          mode=FOLLOW_DEFAULTS["mode"] if mode is None else mode,
+                          integrator=FOLLOW_DEFAULTS["integrator"] if integrator is None else integrator)
     check_resolution(resolution_m, "navigate")
     # the rollout's settings, by PursuitConfig's own checks, before anything is planned
     PursuitConfig(horizon=1000 if horizon is None else horizon, dt=FOLLOW_DEFAULTS["dt"] if dt is None else dt,
@@ -256,7 +269,7 @@ def navigate(
     res = planner.plan(m, start, goal, resolution_m=resolution_m, spacing=spacing, radius=radius,
                        robot_radius=robot_radius, contact=contact, nodes=nodes, cost=cost, preset=preset, seed=seed,
                        optimal=optimal, n_ants=n_ants, n_iters=n_iters, max_steps=max_steps, progress=progress,
-                       refine=refine, **param_overrides)
+                       refine=refine, closed_loop=loop, **param_overrides)
     t2 = time.perf_counter()
     fol = None
     if res.success:

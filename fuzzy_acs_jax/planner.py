@@ -67,6 +67,10 @@ class PlanResult:
       optimal_cost: the exact optimum of that objective on the lattice (``optimal_length``, or
         :func:`turn_cost.turn_optimum`'s cost), None unless ``optimal``.
       turn_optimum: the :class:`turn_cost.TurnOptimumResult` under ``"turn"`` with ``optimal``.
+      closed_loop: with ``plan(closed_loop=...)`` what the robot did inside the colony
+        (:func:`closed_loop.run`: robot cost, time to goal and clearance of the best path's drive,
+        robot steps and their rate); ``colony.best_length`` is then the robot cost and ``cost``
+        the path's cost under ``config.cost``. None otherwise.
     """
 
     success: bool
@@ -88,6 +92,7 @@ class PlanResult:
     cost: float | None = None
     optimal_cost: float | None = None
     turn_optimum: TurnOptimumResult | None = None
+    closed_loop: dict | None = None
 
     def __post_init__(self):
         if self.lattice_length is None:
@@ -135,6 +140,11 @@ class PlanResult:
                      f"w_moves {float(self.params.w_moves):g} px/move)")
         elif self.config.cost == "clearance":
             line += f", clearance cost {self.cost:.4f} (w_clear {float(self.params.w_clear):g})"
+        if self.closed_loop is not None:
+            cl = self.closed_loop
+            line += (f", closed loop: the robot inside the colony reached the goal in {cl['time_to_goal_s']:.1f} s, "
+                     f"min clearance {100 * cl['min_clearance_m']:.1f} cm ({cl['robot_steps']} robot steps, "
+                     f"{cl['robot_steps_per_s'] / 1e6:.2f} M/s)")
         if self.gap_percent is not None:
             which = "" if self.refined is None else "lattice path's "
             what = {"length": "lattice optimum", "turn": "turn-aware lattice optimum",
@@ -167,6 +177,8 @@ class PlanResult:
             "cost": finite_or_none(self.cost) if self.success else None,
             "optimal_cost": None if self.optimal_cost is None else finite_or_none(self.optimal_cost),
             "gap_percent": self.gap_percent,
+            "closed_loop": None if self.closed_loop is None else {
+                k: (finite_or_none(v) if isinstance(v, float) else v) for k, v in self.closed_loop.items()},
             "seed": self.seed,
             "preset": self.preset,
             "params": self.params.to_dict(),
@@ -244,7 +256,7 @@ def check_refine(refine) -> str | None:
 
 def plan_problem(problem: Problem, params: Params, config: ColonyConfig, *, seed: int = 0,
                  optimal: bool = False, preset: str = "custom",
-                 progress: Callable[[str], None] | None = None, refine=False) -> PlanResult:
+                 progress: Callable[[str], None] | None = None, refine=False, closed_loop=None) -> PlanResult:
     """Runs one colony on a built problem; see :func:`plan`."""
     if not isinstance(params, Params) or not isinstance(config, ColonyConfig):
         raise ValueError("params and config must be a fuzzy_acs_jax.Params and ColonyConfig")
@@ -283,8 +295,17 @@ def plan_problem(problem: Problem, params: Params, config: ColonyConfig, *, seed
         return PlanResult(False, reason, math.inf, empty, math.inf if optimal else None, opt, None, problem,
                           params, config, int(seed), preset, timing,
                           optimal_cost=math.inf if optimal else None)
-    report("compiling and running the colony")
-    out = jax.device_get(_run_colony(problem, params, config, jax.random.key(int(seed)), progress, timing))
+    loop_info = None
+    if closed_loop is not None:
+        from . import closed_loop as closed_loop_lib
+
+        if not isinstance(closed_loop, closed_loop_lib.ClosedLoop):
+            raise ValueError(f"closed_loop must be a closed_loop.ClosedLoop, got {type(closed_loop).__name__}")
+        report("compiling and running the closed-loop colony (the robot drives every ant's path)")
+        out, base_cost, loop_info = closed_loop_lib.run(problem, params, config, closed_loop, seed, timing)
+    else:
+        report("compiling and running the colony")
+        out = jax.device_get(_run_colony(problem, params, config, jax.random.key(int(seed)), progress, timing))
     success = bool(out.success)
     if success:
         m = int(out.n_moves)
@@ -295,9 +316,14 @@ def plan_problem(problem: Problem, params: Params, config: ColonyConfig, *, seed
         h = fewest_moves(problem) if h is None else h
         reason = (f"no ant reached the goal within max_steps={config.max_steps} moves "
                   f"(the goal is reachable in {h} moves; raise --max-steps or --iters)")
+        if loop_info is not None and np.any(np.asarray(out.arrived) > 0):
+            reason = closed_loop_lib.no_drivable_path_reason(closed_loop, loop_info, out)
     length = float(out.best_length) if success else math.inf
     cost = length
-    if success and config.cost != "length":  # the colony's best_length is the cost it optimised
+    if loop_info is not None:  # best_length is the robot cost; cost stays the preset's own
+        cost = base_cost if success else math.inf
+        length = path_cost(waypoints).length if success else math.inf
+    elif success and config.cost != "length":  # the colony's best_length is the cost it optimised
         length = path_cost(waypoints).length
     lattice = dict(lattice_length=length, lattice_waypoints=waypoints)
     refined = None
@@ -312,7 +338,7 @@ def plan_problem(problem: Problem, params: Params, config: ColonyConfig, *, seed
                                              c_opt.length if c_opt is not None else opt.length)
     return PlanResult(success, reason, length, waypoints, None if opt is None else opt.length, opt, out, problem,
                       params, config, int(seed), preset, timing, refined=refined, cost=cost,
-                      optimal_cost=optimal_cost, turn_optimum=t_opt, **lattice)
+                      optimal_cost=optimal_cost, turn_optimum=t_opt, closed_loop=loop_info, **lattice)
 
 
 def plan(
@@ -335,6 +361,7 @@ def plan(
     max_steps: int | None = None,
     progress: Callable[[str], None] | None = None,
     refine=False,
+    closed_loop=None,
     **param_overrides,
 ) -> PlanResult:
     """Plans a path with a named preset.
@@ -377,6 +404,11 @@ def plan(
         shortcut, then the smooth optax pass, taken only when it passes the exact collision rule).
         ``length`` and ``waypoints`` are then the refined path's; ``lattice_length`` and
         ``lattice_waypoints`` keep the colony's; ``gap_percent`` stays the lattice path's.
+      closed_loop: None (default), or a :class:`closed_loop.ClosedLoop`: every iteration's ants'
+        paths are driven by that pure pursuit robot inside the colony, which ranks and deposits
+        for the robot's time to goal plus a clearance-margin penalty (a collision is never the
+        best); the walk is the preset's (``safe``: the clearance cost's). Not with ``cost="turn"``.
+        ``closed_loop`` in the result says what the robot did.
       **param_overrides: any :class:`Params` field, e.g. ``alpha=2.0``.
 
     Returns:
@@ -390,6 +422,13 @@ def plan(
     if cost not in COSTS:
         raise ValueError(f"plan cost must be one of {', '.join(repr(c) for c in COSTS)}, got {cost!r}")
     check_resolution(resolution_m, "plan")
+    if closed_loop is not None:
+        from .closed_loop import ClosedLoop
+
+        if not isinstance(closed_loop, ClosedLoop):
+            raise ValueError(f"plan closed_loop must be None or a closed_loop.ClosedLoop, got {type(closed_loop).__name__}")
+        if cost == "turn":
+            raise ValueError("the closed-loop colony walks under cost 'length' or 'clearance', not 'turn'")
     report = progress or (lambda text: None)
     t0 = time.perf_counter()
     report("loading the map")
@@ -420,7 +459,7 @@ def plan(
     config = pre.config.replace(**changes)
     t3 = time.perf_counter()
     res = plan_problem(prob, params, config, seed=seed, optimal=optimal, preset=preset, progress=progress,
-                       refine=refine)
+                       refine=refine, closed_loop=closed_loop)
     res.timing.update(load_s=t1 - t0, build_s=t2 - t1, preset_s=t3 - t2, total_s=time.perf_counter() - t0)
     return res
 

@@ -5,6 +5,7 @@ colony's best path is one the robot drives cleanly, and following it afterwards 
 controller reproduces the time and clearance the colony saw; a batch's seed k is the single run
 with seed k; new controller numbers do not recompile; nothing drivable is a result, never NaN.
 """
+import json
 import math
 
 import jax
@@ -12,7 +13,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from fuzzy_acs_jax import DiffDrive, build_problem, follow, maps
+from fuzzy_acs_jax import DiffDrive, build_problem, follow, maps, navigate, plan
 from fuzzy_acs_jax import closed_loop as CL
 from fuzzy_acs_jax.controller import PursuitConfig, PursuitParams
 from fuzzy_acs_jax.following import pad_path
@@ -68,19 +69,31 @@ def test_best_path_is_driven_cleanly_and_follow_reproduces_it(room_problem):
     params, config = _config(room_problem)
     loop = CL.LoopParams(pursuit=PursuitParams(lookahead_m=0.3), robot=DiffDrive(footprint_radius_m=0.15))
     res = CL.plan_closed_loop(room_problem, params, config, loop=loop, seed=3)
-    assert res.success, res.plan.reason
-    hist = np.asarray(res.plan.colony.best_history)
+    assert res.success, res.reason
+    cl = res.closed_loop
+    hist = np.asarray(res.colony.best_history)
     assert np.all(np.diff(hist[np.isfinite(hist)]) <= 0)          # the best robot cost never gets worse
-    assert math.isclose(float(hist[-1]), res.robot_cost, rel_tol=1e-6)
-    f = follow(res.plan, params=loop.pursuit, robot=loop.robot, dt=res.pconfig.dt, horizon=res.pconfig.horizon)
+    assert math.isclose(float(hist[-1]), cl["robot_cost"], rel_tol=1e-6)
+    f = follow(res, params=loop.pursuit, robot=loop.robot, dt=cl["dt"], horizon=cl["horizon"])
     assert f.reached and not f.collided
-    assert math.isclose(f.metrics["time_to_goal_s"], res.time_to_goal_s, rel_tol=1e-6)
-    assert math.isclose(f.metrics["min_clearance_m"], res.min_clearance_m, abs_tol=1e-5)
-    short = max(0.0, float(loop.margin_m) - res.min_clearance_m)
-    expect = (res.time_to_goal_s * float(loop.pursuit.v_m_s) + float(loop.w_margin) * short) / RES
-    assert math.isclose(res.robot_cost, expect, rel_tol=1e-5)
-    assert res.robot_steps > 0 and res.timing["robot_steps_per_s"] > 0
-    assert res.plan.cost >= res.plan.length - 1e-3  # the base (clearance) cost of the path, never below its length
+    assert math.isclose(f.metrics["time_to_goal_s"], cl["time_to_goal_s"], rel_tol=1e-6)
+    assert math.isclose(f.metrics["min_clearance_m"], cl["min_clearance_m"], abs_tol=1e-5)
+    short = max(0.0, float(loop.margin_m) - cl["min_clearance_m"])
+    expect = (cl["time_to_goal_s"] * float(loop.pursuit.v_m_s) + float(loop.w_margin) * short) / RES
+    assert math.isclose(cl["robot_cost"], expect, rel_tol=1e-5)
+    assert cl["robot_steps"] > 0 and cl["robot_steps_per_s"] > 0
+    assert res.cost >= res.length - 1e-3  # the path's own (clearance) cost, never below its length
+    # the same run through plan(): the same program, the same path
+    again = plan(room_problem.map, room_problem.start_xy, room_problem.goal_xy, spacing=3, radius=12,
+                 robot_radius=room_problem.robot_radius, preset="safe", seed=3, n_ants=6, n_iters=8,
+                 closed_loop=CL.ClosedLoop(loop))
+    np.testing.assert_array_equal(again.waypoints, res.waypoints)
+    assert again.timing["compile_s"] < 1.0 and again.closed_loop["robot_cost"] == cl["robot_cost"]
+    nav = navigate(room_problem.map, room_problem.start_xy, room_problem.goal_xy, spacing=3, radius=12,
+                   robot=loop.robot, pursuit=loop.pursuit, preset="safe", seed=3, n_ants=6, n_iters=8,
+                   closed_loop=True)  # planned and followed by the same robot
+    assert nav.reached and not nav.collided and nav.time_to_goal_s == f.metrics["time_to_goal_s"]
+    assert nav.plan.closed_loop["controller"] == CL.ClosedLoop(loop).describe()
 
 
 def test_batched_seed_k_equals_single_and_no_recompile_across_controllers(room_problem):
@@ -101,9 +114,9 @@ def test_batched_seed_k_equals_single_and_no_recompile_across_controllers(room_p
         lp = CL.LoopParams(pursuit=PursuitParams(lookahead_m=float(las[k]), v_m_s=0.3),
                            robot=DiffDrive(footprint_radius_m=0.15))
         one = CL.plan_closed_loop(room_problem, params, config, loop=lp, seed=k)
-        np.testing.assert_array_equal(one.plan.colony.best_nodes, out.best_nodes[k])
-        np.testing.assert_allclose(one.plan.colony.best_history, out.best_history[k], rtol=1e-6)
-        assert one.robot_steps == int(np.sum(stats.robot_steps[k]))
+        np.testing.assert_array_equal(one.colony.best_nodes, out.best_nodes[k])
+        np.testing.assert_allclose(one.colony.best_history, out.best_history[k], rtol=1e-6)
+        assert one.closed_loop["robot_steps"] == int(np.sum(stats.robot_steps[k]))
     assert len(CL._COMPILED) <= n_programs + 1  # two controllers, one single-colony program
 
 
@@ -113,13 +126,19 @@ def test_nothing_drivable_is_a_result_not_nan(room_problem):
     loop = CL.LoopParams(pursuit=PursuitParams(lookahead_m=0.3), robot=DiffDrive(footprint_radius_m=0.3))
     res = CL.plan_closed_loop(room_problem, params, config, loop=loop, seed=3)
     assert res.timing["compile_s"] < 1.0  # the program of the first test: only the numbers changed
-    assert not res.success and "without a collision" in res.plan.reason
-    assert res.robot_cost == math.inf and res.time_to_goal_s is None and res.plan.waypoints.shape == (0, 2)
-    assert np.all(np.isfinite(res.drivable)) and np.all(res.drivable == 0)
+    assert not res.success and "without a collision" in res.reason
+    cl = res.closed_loop
+    assert cl["robot_cost"] == math.inf and cl["time_to_goal_s"] is None and res.waypoints.shape == (0, 2)
+    assert np.all(np.isfinite(cl["drivable"])) and np.all(np.asarray(cl["drivable"]) == 0)
+    json.dumps(res.to_json(), allow_nan=False)  # complete, and no NaN
 
 
 def test_bad_input_is_named():
     with pytest.raises(ValueError, match="margin_m"):
         CL.LoopParams(margin_m=-1.0)
+    with pytest.raises(ValueError, match="turn"):
+        plan(cost="turn", closed_loop=CL.ClosedLoop())
+    with pytest.raises(ValueError, match="ClosedLoop"):
+        plan(closed_loop=True)
     with pytest.raises(ValueError, match="max_waypoints"):
         CL.make_closed_loop_solver(get_preset("thesis").config, PursuitConfig(max_waypoints=4))
