@@ -23,6 +23,10 @@ __all__ = ["Preset", "PRESETS", "get_preset", "default_max_steps"]
 
 PRESETS = ("thesis", "default", "safe", "acs1997", "mmas")
 
+#: The ``safe`` preset's clearance band [m beyond the robot radius] and weight (see get_preset).
+SAFE_BAND_M = 0.1
+SAFE_W_CLEAR = 4.0
+
 
 class Preset(NamedTuple):
     name: str
@@ -77,9 +81,13 @@ def get_preset(name: str, problem: Problem | None = None, cost: str = "length") 
       depth-first search; a colony fails only when every ant of every iteration does.
     * ``safe`` (issue 9): ``default`` planning under the clearance cost (``cost="clearance"``:
       each move costs ``l x (1 + w_clear x mu)``, mu the thesis's linear danger membership of the
-      move's own clearance), w_clear = 2, d_sc = 0, d_sa = 2 x spacing (the band beyond the robot
-      radius inside which a move pays; 20 px = 40 cm on the built-in map), chosen on the built-in
-      map. With ``cost="turn"`` it is the default's turn-aware preset (one cost at a time).
+      move's own clearance), w_clear = 4, d_sc = 0, d_sa = 0.1 m in the map's resolution (the band
+      beyond the robot radius inside which a move pays: 5 px on the built-in map; a length of the
+      robot's world, not of the lattice). Chosen by ``experiments/tune_safe.py`` (d_sc 0-0.15 m x
+      d_sa 0.1-0.4 m x w_clear 2-8 on navigation.py's maps with query seed 1 and colony seeds
+      100, 101, apart from its report): the most runs reached without a collision at MATLAB's
+      0.5 m lookahead (65 %) among the points with a median length at most 5 % above the
+      optimum. With ``cost="turn"`` it is the default's turn-aware preset (one cost at a time).
     * ``acs1997``: Dorigo & Gambardella 1997 (alpha = 1, beta = 2 on the goal term, rho = xi = 0.1,
       q0 = 0.9, tau0 = 1 / (h L) with L the straight-line distance).
     * ``mmas``: Stuetzle & Hoos 2000 (alpha = 1, rho = 0.02, q0 = 0, p_best = 0.05, trails start
@@ -95,7 +103,7 @@ def get_preset(name: str, problem: Problem | None = None, cost: str = "length") 
         if problem is None:
             raise ValueError(f"preset {name!r} depends on the problem: pass problem=")
         base = get_preset("default", problem)
-        params = base.params.replace(w_clear=2.0, d_sc=0.0, d_sa=2.0 * problem.spacing)
+        params = base.params.replace(w_clear=SAFE_W_CLEAR, d_sc=0.0, d_sa=SAFE_BAND_M / problem.map.resolution_m)
         return Preset(name, params, base.config.replace(cost="clearance"),
                       "the default under the clearance cost (issue 9)")
     pre = _preset(name, problem, cost)

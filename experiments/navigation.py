@@ -1,0 +1,340 @@
+"""Plan -> follow, judged end to end (issue 9 item 5): does the robot reach the goal?
+
+Usage:
+    python experiments/navigation.py [--seeds 3] [--queries 5] [--small] [--no-tuned]
+        [--query-seed 0] [--out experiments/results]
+
+For each map (the built-in map at 2 cm/px; the shared ROS maps ``lse_arena`` and
+``turtlebot3_world`` at their 5 cm/px, unknown = blocked; the shared MovingAI maps ``arena`` and
+``Berlin_0_256`` taken at 5 cm per cell), ``--queries`` far queries between free pixels the 40 cm
+robot fits on (``navigation_queries(seed=--query-seed)``; the built-in map's first query is the
+thesis's), and every pipeline:
+
+* ``thesis``, ``default``, ``safe``: the preset's colony, then pure pursuit afterwards;
+* ``closed-loop``: the safe preset's walk with the robot driven inside the colony
+  (:mod:`fuzzy_acs_jax.closed_loop`, MATLAB's 0.5 m lookahead inside);
+
+each path followed by the 40 cm thesis robot (``DiffDrive()``) at MATLAB's controllerPurePursuit
+lookahead of 0.5 m (0.3 m/s, ``closed_loop.MATLAB_PURSUIT``) and at the controller tuned for that
+path by gradient (:func:`fuzzy_acs_jax.controller_tuning.tune`, unless ``--no-tuned``).
+
+Every colony plans for the robot that drives: robot radius 20 cm in the map's resolution. The
+colonies of one map and pipeline share one program: the query graphs are padded to one bucket
+(``buckets.pad_graph``) and the waypoint cap is the largest of the map's queries' preset caps
+(the presets' own rule per query would compile once per query); seeds run as one batched call.
+Paths are followed in one ``rollout_batch`` per map and controller (one horizon for all: three
+times the longest path's driving time; a robot freezes at its goal, so the horizon only caps).
+
+Reported per pipeline and controller: runs, the share that reach the goal without a collision,
+the median time to goal (over the runs that did), median minimum footprint clearance, median
+planned path length and its ratio to the length optimum on the same move graph; per map the
+same share; the closed-loop colony's warm wall time on the built-in map at thesis size (10 ants
+x 100 iterations) and its robot steps per second. Figure: one query's trajectories per pipeline.
+Output: ``navigation.md`` and ``navigation_trajectories.png`` under ``--out`` (written
+atomically), the per-run rows as ``navigation_runs.csv``.
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+import os
+import sys
+import tempfile
+import time
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+
+import jax  # noqa: E402
+import jax.numpy as jnp  # noqa: E402
+import numpy as np  # noqa: E402
+
+from fuzzy_acs_jax import DiffDrive, build_problem, maps  # noqa: E402
+from fuzzy_acs_jax import closed_loop as CL  # noqa: E402
+from fuzzy_acs_jax.buckets import bucket_shape, graph_shape, pad_graph  # noqa: E402
+from fuzzy_acs_jax.colony import make_solver  # noqa: E402
+from fuzzy_acs_jax.controller import PursuitConfig  # noqa: E402
+from fuzzy_acs_jax.following import horizon_for, pad_path  # noqa: E402
+from fuzzy_acs_jax.io import versions  # noqa: E402
+from fuzzy_acs_jax.optimum import optimal_path  # noqa: E402
+from fuzzy_acs_jax.presets import get_preset  # noqa: E402
+from fuzzy_acs_jax.rollout import rollout_batch  # noqa: E402
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+SHARED = os.path.normpath(os.path.join(HERE, "..", "..", "shared", "maps"))
+PIPELINES = ("thesis", "default", "safe", "closed-loop")
+ROBOT = DiffDrive()
+
+
+@dataclasses.dataclass(frozen=True)
+class Case:
+    name: str
+    path: str | None  # None: the built-in map
+    resolution_m: float | None  # for maps that carry none
+    spacing: int
+    radius: float
+
+
+CASES = (
+    Case("built-in", None, None, 10, 150.0),
+    Case("lse_arena (ROS)", os.path.join(SHARED, "ros", "lse_arena.yaml"), None, 2, 30.0),
+    Case("turtlebot3_world (ROS)", os.path.join(SHARED, "ros", "turtlebot3_world.yaml"), None, 3, 36.0),
+    Case("arena (MovingAI)", os.path.join(SHARED, "movingai", "arena.map"), 0.05, 1, 12.0),
+    Case("Berlin_0_256 (MovingAI)", os.path.join(SHARED, "movingai", "Berlin_0_256.map"), 0.05, 4, 48.0),
+)
+
+
+def _parse():
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--seeds", type=int, default=3)
+    p.add_argument("--queries", type=int, default=5, help="queries per map")
+    p.add_argument("--query-seed", type=int, default=0, help="seed of the query draw (tuning used 1)")
+    p.add_argument("--small", action="store_true", help="smoke run: 2 maps, 2 queries, 1 seed, 20 iterations")
+    p.add_argument("--no-tuned", action="store_true", help="skip the gradient-tuned controller")
+    p.add_argument("--out", default=os.path.join(HERE, "results"))
+    return p.parse_args()
+
+
+def load(case: Case) -> maps.OccupancyMap:
+    """The map; its outer pixels blocked where they are not (Berlin's streets run off the map):
+    the follower counts the map edge as an obstacle, the planner's inflation does not."""
+    m = maps.builtin_map() if case.path is None else maps.load_map(case.path, resolution_m=case.resolution_m)
+    occ = m.occupied.copy()
+    occ[[0, -1], :] = True
+    occ[:, [0, -1]] = True
+    return m if np.array_equal(occ, m.occupied) else dataclasses.replace(m, occupied=occ)
+
+
+def navigation_queries(m: maps.OccupancyMap, n: int, seed: int, spacing: int, radius: float,
+                       pool: int = 48) -> list:
+    """n far queries whose endpoints the robot fits on and which its move graph joins:
+    ``pool`` random pairs of free pixels of the inflated map (``numpy.random.default_rng(seed)``),
+    kept when the exact optimum exists, the n farthest apart. [((sx, sy), (gx, gy)), ...]"""
+    r_px = float(ROBOT.footprint_radius_m) / m.resolution_m
+    free = np.argwhere(~maps.inflate(m.occupied, r_px + 1.0))
+    rng = np.random.default_rng(seed)
+    pairs = rng.integers(0, len(free), size=(pool, 2))
+    d = np.hypot(*(free[pairs[:, 0]] - free[pairs[:, 1]]).T)
+    out = []
+    for i in np.argsort(-d, kind="stable"):
+        s, g = tuple(int(v) for v in free[pairs[i, 0]][::-1]), tuple(int(v) for v in free[pairs[i, 1]][::-1])
+        prob = build_problem(m, s, g, spacing=spacing, radius=radius, robot_radius=r_px)
+        if math.isfinite(optimal_path(prob).length):
+            out.append((s, g))
+        if len(out) == n:
+            break
+    return out
+
+
+def plan_case(case, m, queries, seeds, n_iters, tuned):
+    """Every pipeline's colonies on one map -> a list of run dicts (path in px or None)."""
+    r_px = float(ROBOT.footprint_radius_m) / m.resolution_m
+    probs = [build_problem(m, s, g, spacing=case.spacing, radius=case.radius, robot_radius=r_px) for s, g in queries]
+    opt = [optimal_path(p).length for p in probs]
+    shape = bucket_shape([graph_shape(p.graph) for p in probs])
+    graphs = [pad_graph(p.graph, shape) for p in probs]
+    keys = jax.vmap(jax.random.key)(jnp.asarray(seeds))
+    dist = jnp.asarray(maps.distance_field_px(m.occupied), jnp.float32)
+    res = jnp.float32(m.resolution_m)
+    runs, timing = [], {}
+    for pipe in PIPELINES:
+        base = "safe" if pipe == "closed-loop" else pipe
+        pres = [get_preset(base, p) for p in probs]
+        cap = max(pr.config.max_steps for pr in pres)
+        config = pres[0].config.replace(max_steps=cap, **({} if n_iters is None else {"n_iters": n_iters}))
+        if pipe == "closed-loop":
+            horizon = max(CL.default_horizon(p, CL.MATLAB_PURSUIT, 0.1) for p in probs)
+            solver = CL.make_closed_loop_solver(config, CL.loop_config(cap, horizon), batched=True)
+            call = lambda g, pr: solver(g, pr, keys, CL.LoopParams(), dist, res)[0]  # noqa: E731
+        else:
+            solver = make_solver(config, batched=True)
+            call = lambda g, pr: solver(g, pr, keys)  # noqa: E731
+        t = time.perf_counter()
+        for qi, (g, pr, prob) in enumerate(zip(graphs, pres, probs)):
+            out = jax.device_get(call(g, pr.params))
+            for si, seed in enumerate(seeds):
+                ok = bool(out.success[si])
+                path = np.asarray(out.best_xy[si][: int(out.n_moves[si]) + 1], float) if ok else None
+                length = float(np.sum(np.hypot(*np.diff(path, axis=0).T))) if ok else math.inf
+                runs.append(dict(map=case.name, query=qi, seed=int(seed), pipeline=pipe, planned=ok, path=path,
+                                 length_px=length, optimum_px=opt[qi], resolution_m=m.resolution_m))
+        timing[pipe] = time.perf_counter() - t
+    return runs, timing
+
+
+def follow_runs(m, runs, params, regulated: bool):
+    """Fills reached / collided / time / clearance for every planned run (one batched rollout).
+
+    ``params``: a PursuitParams (shared) or a list of one per planned run (tuned)."""
+    planned = [r for r in runs if r["planned"]]
+    if not planned:
+        return []
+    res = m.resolution_m
+    mw = max(32, 1 << (max(len(r["path"]) for r in planned) - 1).bit_length())
+    horizon = max(horizon_for(r["path"], res, p, 0.1) for r, p in
+                  zip(planned, params if isinstance(params, list) else [params] * len(planned)))
+    cfg = PursuitConfig(horizon=horizon, dt=0.1, regulated=regulated, max_waypoints=mw)
+    wp, n = zip(*(pad_path(r["path"] * res, mw) for r in planned))
+    wp, n = np.stack(wp), np.stack(n)
+    theta = np.arctan2(wp[:, 1, 1] - wp[:, 0, 1], wp[:, 1, 0] - wp[:, 0, 0])
+    start = np.column_stack([wp[:, 0], theta]).astype(np.float32)
+    if isinstance(params, list):
+        params = jax.tree.map(lambda *xs: jnp.asarray(np.stack(xs), jnp.float32), *params)
+    dist = jnp.asarray(maps.distance_field_px(m.occupied), jnp.float32)
+    traj, met = jax.device_get(rollout_batch(wp, n, start, params, ROBOT, cfg, dist, jnp.float32(res)))
+    out = []
+    for i, r in enumerate(planned):
+        steps = int(met.steps[i])
+        out.append(dict(reached=bool(met.reached[i]), collided=bool(met.collided[i]),
+                        time_s=float(met.time_to_goal_s[i]) if met.reached[i] else math.nan,
+                        clearance_m=float(met.min_clearance_m[i]),
+                        trajectory=np.asarray(traj.poses[i, :steps, :2]) / res))
+    return out
+
+
+def tuned_params(m, runs):
+    """One gradient-tuned controller per planned run (controller_tuning.tune_for_path)."""
+    from fuzzy_acs_jax import controller_tuning as CT
+
+    planned = [r for r in runs if r["planned"]]
+    return CT.tune_paths([r["path"] for r in planned], m, robot=ROBOT, init=CL.MATLAB_PURSUIT)
+
+
+def summarise(rows, key):
+    import pandas as pd
+
+    df = pd.DataFrame(rows)
+    out = []
+    for k, g in df.groupby(key, sort=False):
+        good = g["planned"] & g["reached"].fillna(False).astype(bool) & ~g["collided"].fillna(False).astype(bool)
+        ratio = (g["length_px"] / g["optimum_px"])[g["planned"]]
+        out.append(dict(zip(key, k if isinstance(k, tuple) else (k,)), runs=len(g),
+                        planned=100.0 * g["planned"].mean(), clean=100.0 * good.mean(),
+                        time=float(np.nanmedian(g["time_s"][good])) if good.any() else math.nan,
+                        clear=float(np.nanmedian(g["clearance_m"][g["planned"]]) * 100) if g["planned"].any() else math.nan,
+                        length=float(np.median((g["length_px"] * g["resolution_m"])[g["planned"]])) if g["planned"].any() else math.nan,
+                        price=float((np.median(ratio) - 1) * 100) if len(ratio) else math.nan))
+    return out
+
+
+def table(rows, cols, head):
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for r in rows:
+        lines.append("| " + " | ".join(c(r) if callable(c) else str(r[c]) for c in cols) + " |")
+    return "\n".join(lines)
+
+
+def _fmt(v, spec):
+    return "-" if v is None or (isinstance(v, float) and not math.isfinite(v)) else format(v, spec)
+
+
+def bench_closed_loop(repeats=3):
+    """One closed-loop colony on the built-in map at thesis size (the safe preset's 10 ants x 100
+    iterations): the first call's compile time, the best warm run of ``repeats`` seeds."""
+    prob = build_problem(maps.builtin_map(), maps.THESIS_START, maps.THESIS_GOAL, spacing=10, radius=150,
+                         robot_radius=10)
+    pre = get_preset("safe", prob)
+    runs = [CL.plan_closed_loop(prob, pre.params, pre.config, seed=seed) for seed in range(repeats + 1)]
+    best = min(runs[1:], key=lambda r: r.timing["run_s"])
+    return best, pre.config, runs[0].timing["compile_s"]
+
+
+def figure(rows, m, path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(PIPELINES), figsize=(4.2 * len(PIPELINES), 3.6))
+    for ax, pipe in zip(axes, PIPELINES):
+        ax.imshow(m.occupied, cmap="Greys", origin="upper")
+        for r in rows:
+            if r["pipeline"] != pipe or r["controller"] != "MATLAB 0.5 m" or not r["planned"]:
+                continue
+            ax.plot(r["path"][:, 0], r["path"][:, 1], "--", color="tab:blue", lw=1)
+            tr = r["trajectory"]
+            bad = r["collided"]
+            ax.plot(tr[:, 0], tr[:, 1], color="tab:red" if bad else "tab:green", lw=1.2)
+        ax.set_title(pipe)
+        ax.set_xticks([])
+        ax.set_yticks([])
+    fig.suptitle("built-in map, thesis query, every seed: planned (dashed) and driven at 0.5 m lookahead "
+                 "(green: clean, red: collided)", fontsize=9)
+    fig.tight_layout()
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    tmp = path + ".tmp.png"
+    fig.savefig(tmp, dpi=110)
+    os.replace(tmp, path)
+    plt.close(fig)
+
+
+def main():
+    args = _parse()
+    seeds = list(range(1 if args.small else args.seeds))
+    n_q = 2 if args.small else args.queries
+    n_iters = 20 if args.small else None
+    cases = CASES[:2] if args.small else CASES
+    cases = [c for c in cases if c.path is None or os.path.exists(c.path)]
+    controllers = ["MATLAB 0.5 m"] + ([] if args.no_tuned else ["tuned"])
+    rows, times, fig_rows, t0 = [], {}, None, time.perf_counter()
+    for case in cases:
+        m = load(case)
+        qs = navigation_queries(m, n_q, args.query_seed, case.spacing, case.radius)
+        if case.path is None:
+            qs = [(maps.THESIS_START, maps.THESIS_GOAL)] + qs[: n_q - 1]
+        print(f"{case.name}: {len(qs)} queries, planning ...", flush=True)
+        runs, times[case.name] = plan_case(case, m, qs, seeds, n_iters, None)
+        for ctrl in controllers:
+            params = CL.MATLAB_PURSUIT if ctrl == "MATLAB 0.5 m" else tuned_params(m, runs)
+            followed = iter(follow_runs(m, runs, params, regulated=ctrl == "tuned"))
+            for r in runs:
+                f = next(followed) if r["planned"] else dict(reached=False, collided=False, time_s=math.nan,
+                                                             clearance_m=math.nan, trajectory=None)
+                rows.append({**r, **f, "controller": ctrl})
+        if case.path is None:
+            fig_rows = [r for r in rows if r["map"] == case.name and r["query"] == 0]
+            figure(fig_rows, m, os.path.join(args.out, "navigation_trajectories.png"))
+    wall = time.perf_counter() - t0
+    import pandas as pd
+
+    os.makedirs(args.out, exist_ok=True)
+    csv = pd.DataFrame([{k: v_ for k, v_ in r.items() if k not in ("path", "trajectory")} for r in rows])
+    tmp = os.path.join(args.out, "navigation_runs.csv.tmp")
+    csv.to_csv(tmp, index=False)
+    os.replace(tmp, os.path.join(args.out, "navigation_runs.csv" if not args.small else "navigation_runs_small.csv"))
+    cl, cl_config, cl_compile = bench_closed_loop(1 if args.small else 3)
+    info = cl.closed_loop
+    v = versions()
+    head = ["pipeline", "controller", "runs", "planned %", "reached, no collision %", "median time to goal (s)",
+            "median min clearance (cm)", "median path length (m)", "median length above optimum %"]
+    cols = ["pipeline", "controller", "runs", lambda r: _fmt(r["planned"], ".0f"), lambda r: _fmt(r["clean"], ".1f"),
+            lambda r: _fmt(r["time"], ".1f"), lambda r: _fmt(r["clear"], ".1f"), lambda r: _fmt(r["length"], ".2f"),
+            lambda r: _fmt(r["price"], ".2f")]
+    by_pipe = summarise(rows, ["pipeline", "controller"])
+    by_map = summarise(rows, ["map", "pipeline", "controller"])
+    text = [f"## Navigation: plan -> follow ({v['device']}, jax {v['jax']}, numpy {v['numpy']}, "
+            f"Python {v['python']})", "",
+            f"`python experiments/navigation.py{' --small' if args.small else ''} --seeds {len(seeds)} --queries {n_q} "
+            f"--query-seed {args.query_seed}`: {len(cases)} maps, {len(seeds)} seeds, 40 cm robot, "
+            f"{wall:.0f} s.", "", table(by_pipe, cols, head), "",
+            "Per map (reached without collision %):", "",
+            table(by_map, ["map"] + cols[:2] + [cols[4], cols[6], cols[8]],
+                  ["map", "pipeline", "controller", "reached, no collision %", "median min clearance (cm)",
+                   "median length above optimum %"]), "",
+            f"Closed-loop colony, built-in map, thesis size ({cl_config.n_ants} ants x {cl_config.n_iters} "
+            f"iterations = {cl_config.n_ants * cl_config.n_iters} rollouts), warm: {cl.timing['run_s']:.3f} s, "
+            f"{info['robot_steps']} robot steps ({info['robot_steps_per_s'] / 1e6:.2f} M robot steps/s), compile "
+            f"{cl_compile:.1f} s apart; its path: {cl.length:.2f} px, the robot at 0.5 m lookahead reached the goal "
+            f"in {info['time_to_goal_s']:.1f} s with {100 * info['min_clearance_m']:.1f} cm to spare.", ""]
+    text.append("Colony wall time per map (all pipelines, seeds batched): "
+                + ", ".join(f"{k} {t_:.1f} s" for k, t_ in ((k, sum(t.values())) for k, t in times.items())))
+    out = "\n".join(text) + "\n"
+    print(out)
+    target = os.path.join(args.out, "navigation.md" if not args.small else "navigation_small.md")
+    with tempfile.NamedTemporaryFile("w", dir=args.out, delete=False, suffix=".tmp") as fh:
+        fh.write(out)
+    os.replace(fh.name, target)
+
+
+if __name__ == "__main__":
+    main()
