@@ -126,7 +126,7 @@ def navigation_queries(m: maps.OccupancyMap, n: int, seed: int, spacing: int, ra
     return out
 
 
-def plan_case(case, m, queries, seeds, n_iters, tuned):
+def plan_case(case, m, queries, seeds, n_iters):
     """Every pipeline's colonies on one map -> a list of run dicts (path in px or None)."""
     r_px = float(ROBOT.footprint_radius_m) / m.resolution_m
     probs = [build_problem(m, s, g, spacing=case.spacing, radius=case.radius, robot_radius=r_px) for s, g in queries]
@@ -162,24 +162,27 @@ def plan_case(case, m, queries, seeds, n_iters, tuned):
     return runs, timing
 
 
-def follow_runs(m, runs, params, regulated: bool):
-    """Fills reached / collided / time / clearance for every planned run (one batched rollout).
+def _padded(m, planned):
+    """The planned paths as one padded batch in metres: (f32[N, M, 2], i32[N], f32[N, 3] starts)."""
+    mw = max(32, 1 << (max(len(r["path"]) for r in planned) - 1).bit_length())
+    wp, n = zip(*(pad_path(r["path"] * m.resolution_m, mw) for r in planned))
+    wp, n = np.stack(wp), np.stack(n)
+    theta = np.arctan2(wp[:, 1, 1] - wp[:, 0, 1], wp[:, 1, 0] - wp[:, 0, 0])
+    return wp, n, np.column_stack([wp[:, 0], theta]).astype(np.float32)
 
-    ``params``: a PursuitParams (shared) or a list of one per planned run (tuned)."""
+
+def follow_runs(m, runs, params, regulated: bool):
+    """reached / collided / time / clearance / trajectory of every planned run (one batched rollout).
+
+    ``params``: a PursuitParams, leaves f32[] (shared) or f32[N] (one per planned run: tuned)."""
     planned = [r for r in runs if r["planned"]]
     if not planned:
         return []
     res = m.resolution_m
-    mw = max(32, 1 << (max(len(r["path"]) for r in planned) - 1).bit_length())
-    horizon = max(horizon_for(r["path"], res, p, 0.1) for r, p in
-                  zip(planned, params if isinstance(params, list) else [params] * len(planned)))
-    cfg = PursuitConfig(horizon=horizon, dt=0.1, regulated=regulated, max_waypoints=mw)
-    wp, n = zip(*(pad_path(r["path"] * res, mw) for r in planned))
-    wp, n = np.stack(wp), np.stack(n)
-    theta = np.arctan2(wp[:, 1, 1] - wp[:, 0, 1], wp[:, 1, 0] - wp[:, 0, 0])
-    start = np.column_stack([wp[:, 0], theta]).astype(np.float32)
-    if isinstance(params, list):
-        params = jax.tree.map(lambda *xs: jnp.asarray(np.stack(xs), jnp.float32), *params)
+    wp, n, start = _padded(m, planned)
+    slowest = dataclasses.replace(params, v_m_s=float(np.min(params.v_m_s)))
+    horizon = max(horizon_for(r["path"], res, slowest, 0.1) for r in planned)
+    cfg = PursuitConfig(horizon=horizon, dt=0.1, regulated=regulated, max_waypoints=wp.shape[1])
     dist = jnp.asarray(maps.distance_field_px(m.occupied), jnp.float32)
     traj, met = jax.device_get(rollout_batch(wp, n, start, params, ROBOT, cfg, dist, jnp.float32(res)))
     out = []
@@ -192,12 +195,27 @@ def follow_runs(m, runs, params, regulated: bool):
     return out
 
 
+#: Adam steps per path of the tuned controller (controller_tuning.tune, its DEFAULT_STARTS too).
+TUNE_STEPS = 60
+
+
 def tuned_params(m, runs):
-    """One gradient-tuned controller per planned run (controller_tuning.tune_for_path)."""
+    """One gradient-tuned controller per planned run, all paths of the map in one
+    ``controller_tuning.tune`` call from MATLAB's 0.5 m / 0.3 m/s (and the module's other
+    starts). Returns PursuitParams with leaves f32[N] and the tuning wall time [s]."""
     from fuzzy_acs_jax import controller_tuning as CT
 
     planned = [r for r in runs if r["planned"]]
-    return CT.tune_paths([r["path"] for r in planned], m, robot=ROBOT, init=CL.MATLAB_PURSUIT)
+    wp, n, start = _padded(m, planned)
+    longest = max(float(np.sum(np.hypot(*np.diff(r["path"], axis=0).T))) for r in planned) * m.resolution_m
+    cfg = PursuitConfig(horizon=CT.tuning_horizon(longest, float(CL.MATLAB_PURSUIT.v_m_s), 0.1), dt=0.1,
+                        regulated=True, max_waypoints=wp.shape[1])
+    dist = jnp.asarray(maps.distance_field_px(m.occupied), jnp.float32)
+    t = time.perf_counter()
+    out = CT.tune(wp, n, start, dist, m.resolution_m, ROBOT, cfg, init=CL.MATLAB_PURSUIT, steps=TUNE_STEPS,
+                  extra_starts=CT.DEFAULT_STARTS)
+    params = jax.device_get(jax.block_until_ready(out.params))
+    return params, time.perf_counter() - t
 
 
 def summarise(rows, key):
@@ -283,9 +301,11 @@ def main():
         if case.path is None:
             qs = [(maps.THESIS_START, maps.THESIS_GOAL)] + qs[: n_q - 1]
         print(f"{case.name}: {len(qs)} queries, planning ...", flush=True)
-        runs, times[case.name] = plan_case(case, m, qs, seeds, n_iters, None)
+        runs, times[case.name] = plan_case(case, m, qs, seeds, n_iters)
         for ctrl in controllers:
-            params = CL.MATLAB_PURSUIT if ctrl == "MATLAB 0.5 m" else tuned_params(m, runs)
+            params = CL.MATLAB_PURSUIT
+            if ctrl == "tuned":
+                params, times[case.name]["tuning"] = tuned_params(m, runs)
             followed = iter(follow_runs(m, runs, params, regulated=ctrl == "tuned"))
             for r in runs:
                 f = next(followed) if r["planned"] else dict(reached=False, collided=False, time_s=math.nan,
@@ -326,8 +346,10 @@ def main():
             f"{info['robot_steps']} robot steps ({info['robot_steps_per_s'] / 1e6:.2f} M robot steps/s), compile "
             f"{cl_compile:.1f} s apart; its path: {cl.length:.2f} px, the robot at 0.5 m lookahead reached the goal "
             f"in {info['time_to_goal_s']:.1f} s with {100 * info['min_clearance_m']:.1f} cm to spare.", ""]
-    text.append("Colony wall time per map (all pipelines, seeds batched): "
-                + ", ".join(f"{k} {t_:.1f} s" for k, t_ in ((k, sum(t.values())) for k, t in times.items())))
+    text.append("Wall time per map (colonies of all pipelines, seeds batched; tuning of all its paths, compile "
+                "included): " + ", ".join(f"{k} {sum(v_ for p, v_ in t.items() if p != 'tuning'):.1f} s"
+                                          + (f" + tuning {t['tuning']:.1f} s" if "tuning" in t else "")
+                                          for k, t in times.items()))
     out = "\n".join(text) + "\n"
     print(out)
     target = os.path.join(args.out, "navigation.md" if not args.small else "navigation_small.md")
