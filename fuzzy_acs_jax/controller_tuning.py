@@ -26,14 +26,20 @@ What is minimised, per path (all in seconds):
 :func:`tune` runs Adam on the five numbers of every path at once, each path with its own
 parameters, the whole loop one jitted ``lax.scan`` (no host syncs inside), and keeps the best
 iterate of each path by the true objective, its start included, so it never returns a worse
-controller than it was given. :func:`grid_search` evaluates the true objective on a Cartesian
-grid for every path in one batched call; :func:`grid_for_budget` sizes a grid to a wall-time
-budget; :func:`gradient_check` compares the surrogate's gradient with central differences;
-:func:`tune_for_path` tunes one path given in pixels, as :func:`following.follow` takes it.
+controller than it was given; with ``extra_starts`` (e.g. ``DEFAULT_STARTS``) Adam also runs
+from other starting points in the same batch, since a regulation gain in its dead zone (off, or
+too small to act) has a zero gradient and Adam started there never switches it on.
+:func:`grid_search` evaluates the true objective on a Cartesian grid for every path in one
+batched call; :func:`grid_for_budget` sizes a grid to a wall-time budget; :func:`gradient_check`
+compares the surrogate's gradient with central differences; :func:`tune_for_path` tunes one path
+given in pixels, as :func:`following.follow` takes it.
 
-The parameters live in an unconstrained space: x = lo + (hi - lo) sigmoid(u) inside the boxes of
-:func:`default_boxes` (lookahead 0.1-1.5 m, speed 0.05 m/s to the robot's top speed, the three
-gains 0-2), so every Adam step gives valid parameters. Results: ``experiments/tune_controller.py``.
+The parameters live in sigmoid coordinates u: x = lo + (hi - lo) (sigmoid(u) - A) / (1 - 2 A) maps
+u in [U_MIN, U_MAX] onto the boxes of :func:`default_boxes` (lookahead 0.1-1.5 m, speed 0.05 m/s
+to the robot's top speed, the three gains 0-2), and every Adam step is projected back into that
+interval, so every iterate is a valid controller and the box ends themselves are reachable (with
+a plain sigmoid they are only approached, ever more slowly, while the grid's best points often
+sit on them). Results: ``experiments/tune_controller.py``.
 
 Shapes: N paths, M = ``config.max_waypoints`` padded waypoints, T = ``config.horizon`` steps,
 G grid points, K = len(TUNED) = 5. Units: metres, seconds, radians.
@@ -45,7 +51,6 @@ import dataclasses
 import functools
 import itertools
 import math
-import time
 
 import jax
 import jax.numpy as jnp
@@ -53,7 +58,7 @@ import numpy as np
 import optax
 
 from . import maps as maps_lib
-from .controller import PursuitConfig, PursuitParams, as_float, hypot
+from .controller import PursuitConfig, PursuitParams, hypot
 from .following import pad_path, validate_path
 from .kinematics import DiffDrive
 from .rollout import Metrics, Trajectory, rollout, rollout_batch
@@ -65,6 +70,7 @@ __all__ = [
     "DEFAULT_STARTS",
     "GridResult",
     "LAYOUTS",
+    "SCHEDULES",
     "ObjectiveWeights",
     "TUNED",
     "Temperatures",
@@ -89,20 +95,29 @@ __all__ = [
 TUNED = ("lookahead_m", "v_m_s", "lookahead_gain_s", "curvature_slowdown_radius_m", "approach_slowdown_dist_m")
 
 #: How :func:`tune` batches the paths: ``"batch"`` (``rollout_batch``, paths on the minor axis) or
-#: ``"vmap"`` (``jax.vmap(rollout)``). Measured on a 2-core CPU (``experiments/tune_controller.py``
-#: prints both): value-and-grad of 24 paths x 600 steps took 0.23 s with "batch" and 0.42 s with
-#: "vmap", so "batch" is the default; on a GPU vmap is as good (``rollout_batch``'s docstring).
+#: ``"vmap"`` (``jax.vmap(rollout)``). Measured on this project's shared 2-core CPU
+#: (``experiments/tune_controller.py`` prints both): one value-and-gradient evaluation of 26 paths
+#: took 0.020 s with "batch" and 0.033 s with "vmap" at 468 steps (``--seed 1``), 0.019 s each at
+#: 542 steps (seed 0); "batch" also compiles the Adam scan faster (about 6 s vs 12 s at 4 paths).
+#: So "batch" is the default; on a GPU vmap is as good (``rollout_batch``'s docstring).
 LAYOUTS = ("batch", "vmap")
 
-#: Fraction of a box the start is kept away from its ends when mapped to u (sigmoid(u) = 0 or 1
-#: is u = -inf / inf): a gain of 0 (regulation off) starts at 1 % of its box (0.02 for 0-2), which
-#: changes nothing measurable; the exact start is still what ``tune`` compares against.
-EDGE = 0.01
+#: Learning-rate schedules of :func:`tune`.
+SCHEDULES = ("constant", "cosine")
+
+#: The part of the sigmoid mapped onto a box: x = lo + (hi - lo) (sigmoid(u) - A) / (1 - 2 A) for u in
+#: [U_MIN, U_MAX] = [logit(A), logit(1 - A)], u projected back into that interval after every Adam
+#: step. The box ends are reached at a finite u (the grid's best points often sit on them: the top
+#: speed, the shortest lookahead, a gain of 0 = off), where the slope is still 1/5 of the centre's.
+SIGMOID_MARGIN = 0.05
+U_MAX = math.log((1.0 - SIGMOID_MARGIN) / SIGMOID_MARGIN)
+U_MIN = -U_MAX
 
 #: Extra Adam starts for ``tune(..., extra_starts=DEFAULT_STARTS)`` and :func:`tune_for_path`
 #: (TUNED values replacing the reference's; with the reference itself, four runs per path): the
 #: regulation on at MATLAB's lookahead and speed; fast (0.8 m/s) with a 1 m curvature slow-down
-#: and a 0.3 m lookahead; fast alone. Clipped into the boxes by :func:`tune_for_path`.
+#: and a 0.3 m lookahead; fast alone. Clipped into the boxes by :func:`tune_for_path` (:func:`clip_start`).
+#: Chosen on ``experiments/tune_controller.py``'s batch: the second one gives most paths' best.
 DEFAULT_STARTS = (
     {"lookahead_gain_s": 0.5, "curvature_slowdown_radius_m": 1.0, "approach_slowdown_dist_m": 1.0},
     {"lookahead_m": 0.3, "v_m_s": 0.8, "curvature_slowdown_radius_m": 1.0},
@@ -141,14 +156,19 @@ class Temperatures:
 
     Attributes:
         goal_m: the sigmoid of (distance to goal - goal radius) that counts driven steps [m].
-            Default 0.02 m (a few steps at 0.3 m/s, dt 0.1 s).
-        clearance_m: soft-min of the clearance and its softplus hinges [m]. Default 0.005 m.
-        cross_track_m: soft-max of the cross-track error [m]. Default 0.005 m.
+            Default 0.01 m (a step at 0.1 m/s, dt 0.1 s).
+        clearance_m: soft-min of the clearance and its softplus hinges [m]. Default 0.002 m.
+        cross_track_m: soft-max of the cross-track error [m]. Default 0.002 m.
+
+    The defaults were chosen on ``experiments/tune_controller.py``'s batch: with 0.02 / 0.005 /
+    0.005 m the soft-max of cross-track errors of a few mm was nearly a mean, and Adam settled
+    on lookaheads 5-9 cm longer than the true objective's best (96 % vs 85 % of the paths at least
+    as good as the equal-time grid, at 4 starts x 100 steps).
     """
 
-    goal_m: float | Array = 0.02
-    clearance_m: float | Array = 0.005
-    cross_track_m: float | Array = 0.005
+    goal_m: float | Array = 0.01
+    clearance_m: float | Array = 0.002
+    cross_track_m: float | Array = 0.002
 
     def __post_init__(self):
         for f in dataclasses.fields(self):
@@ -258,8 +278,10 @@ def _check_boxes(boxes, robot) -> tuple[np.ndarray, np.ndarray]:
 
 
 def constrain(u: Array, lo: Array, hi: Array, base: PursuitParams) -> PursuitParams:
-    """Unconstrained u f32[..., K] -> ``base`` with the TUNED fields lo + (hi - lo) sigmoid(u)."""
-    x = lo + (hi - lo) * jax.nn.sigmoid(u)
+    """u f32[..., K] in [U_MIN, U_MAX] -> ``base`` with the TUNED fields
+    lo + (hi - lo) (sigmoid(u) - A) / (1 - 2 A), A = ``SIGMOID_MARGIN`` (smooth; exact box ends)."""
+    a = SIGMOID_MARGIN
+    x = lo + (hi - lo) * (jax.nn.sigmoid(u) - a) / (1.0 - 2.0 * a)
     return _replace(base, {name: x[..., k] for k, name in enumerate(TUNED)})
 
 
@@ -271,12 +293,12 @@ def _replace(params: PursuitParams, fields: dict) -> PursuitParams:
                                         [leaves[f.name] for f in dataclasses.fields(params)])
 
 
-def unconstrain(params: PursuitParams, lo, hi, edge: float = EDGE) -> np.ndarray:
-    """The u of ``params`` (leaves f[] or f[N]), host-side: f64[..., K]; the fraction of the box
-    is clipped to [edge, 1 - edge] so that an end of a box (a gain of 0) maps to a finite u."""
+def unconstrain(params: PursuitParams, lo, hi) -> np.ndarray:
+    """The u of ``params`` (leaves f[] or f[N], inside the boxes), host-side: f64[..., K] in
+    [U_MIN, U_MAX] (the inverse of :func:`constrain`; a box end maps to U_MIN / U_MAX)."""
     x = np.stack(np.broadcast_arrays(*[np.asarray(getattr(params, n), np.float64) for n in TUNED]), axis=-1)
-    frac = np.clip((x - lo) / (hi - lo), edge, 1.0 - edge)
-    return np.log(frac) - np.log1p(-frac)
+    sig = SIGMOID_MARGIN + (1.0 - 2.0 * SIGMOID_MARGIN) * np.clip((x - lo) / (hi - lo), 0.0, 1.0)
+    return np.clip(np.log(sig) - np.log1p(-sig), U_MIN, U_MAX)
 
 
 # --------------------------------------------------------------------------------------------
@@ -454,10 +476,12 @@ def _check_inputs(paths_m, n_valid, starts, distance_px, resolution_m, robot, co
     m = config.max_waypoints
     if p.ndim != 3 or p.shape[1:] != (m, 2) or p.shape[0] < 1:
         raise ValueError(f"paths_m must have shape (N, max_waypoints={m}, 2) with N >= 1, got {p.shape}")
-    if not np.issubdtype(p.dtype, np.number) or not np.all(np.isfinite(p)):
-        bad = np.argwhere(~np.isfinite(p.astype(np.float64)))[0] if np.issubdtype(p.dtype, np.number) else None
+    if not np.issubdtype(p.dtype, np.number):
+        raise ValueError(f"paths_m must be numbers, got dtype {p.dtype}")
+    if not np.all(np.isfinite(p)):
+        bad = np.argwhere(~np.isfinite(p))[0]
         raise ValueError(f"paths_m must be finite (pad with following.pad_path, which repeats the last waypoint); "
-                         f"got {'a non-number dtype' if bad is None else f'{p[tuple(bad)]} at path {bad[0]}, row {bad[1]}'}")
+                         f"got {p[tuple(bad)]} at path {bad[0]}, row {bad[1]}")
     n = p.shape[0]
     k = np.asarray(n_valid)
     if k.shape != (n,) or not np.issubdtype(k.dtype, np.integer):
@@ -490,8 +514,9 @@ def _check_init(init, lo, hi, n):
         x = np.asarray(getattr(init, name), np.float64)
         if x.shape not in ((), (n,)):
             raise ValueError(f"init.{name} must be a number or have shape ({n},), got shape {x.shape}")
-        if np.any((x < lo[k]) | (x > hi[k])):
-            raise ValueError(f"init.{name} = {float(x[(x < lo[k]) | (x > hi[k])].ravel()[0]) if x.ndim else float(x)!r} "
+        out = (x < lo[k]) | (x > hi[k])
+        if np.any(out):
+            raise ValueError(f"init.{name} = {float(x[out].ravel()[0]) if x.ndim else float(x)!r} "
                              f"is outside its box [{lo[k]:g}, {hi[k]:g}] (default_boxes / boxes=)")
     for f in dataclasses.fields(init):
         x = np.asarray(getattr(init, f.name))
@@ -504,9 +529,9 @@ def _check_init(init, lo, hi, n):
 # --------------------------------------------------------------------------------------------
 
 
-@functools.partial(jax.jit, static_argnames=("config", "steps", "layout", "n_starts"))
-def _tune_program(paths, n_valid, starts, dist, res, robot, init, lo, hi, u0, lr, weights, temps, *,
-                  config: PursuitConfig, steps: int, layout: str, n_starts: int):
+@functools.partial(jax.jit, static_argnames=("config", "steps", "layout", "n_starts", "schedule"))
+def _tune_program(paths, n_valid, starts, dist, res, robot, init, lo, hi, u0, lr, weights, temps, final_temps, *,
+                  config: PursuitConfig, steps: int, layout: str, n_starts: int, schedule: str):
     """Adam over u f[S * N, K] for ``steps`` steps; the best iterate per path by the true objective.
 
     Run r = s * N + i is path i from start s (``init`` and ``u0`` hold the S starts, start 0 the
@@ -524,11 +549,14 @@ def _tune_program(paths, n_valid, starts, dist, res, robot, init, lo, hi, u0, lr
 
     def loss(u, k):
         params = jax.tree.map(lambda a, b: jnp.where(k < 0, a, b), init, constrain(u, lo, hi, init))
-        surr, true, met = _evaluate(params, paths, n_valid, starts, dist, res, robot, weights, temps, config, layout)
+        frac = jnp.clip(k, 0, steps - 1).astype(dtype) / max(steps - 1, 1)  # geometric from temps to final_temps
+        temps_k = jax.tree.map(lambda a, b: a * (b / a) ** frac, temps, final_temps)
+        surr, true, met = _evaluate(params, paths, n_valid, starts, dist, res, robot, weights, temps_k, config,
+                                    layout)
         return jnp.sum(surr), (surr, true, met)
 
     grad_fn = jax.value_and_grad(loss, has_aux=True)
-    opt = optax.adam(lr)
+    opt = optax.adam(lr if schedule == "constant" else optax.cosine_decay_schedule(lr, steps, alpha=0.1))
 
     def body(carry, k):
         u, state, best = carry
@@ -541,7 +569,7 @@ def _tune_program(paths, n_valid, starts, dist, res, robot, init, lo, hi, u0, lr
         best = jax.tree.map(pick, found, best)
         upd, new_state = opt.update(g, state, u)
         move = (k >= 0) & (k < steps)
-        u = jnp.where(move, optax.apply_updates(u, upd), u)
+        u = jnp.where(move, jnp.clip(optax.apply_updates(u, upd), U_MIN, U_MAX), u)  # projected onto the box
         state = jax.tree.map(lambda a, b: jnp.where(move, a, b), new_state, state)
         return (u, state, best), (surr, true)
 
@@ -564,13 +592,13 @@ def _tune_program(paths, n_valid, starts, dist, res, robot, init, lo, hi, u0, lr
                       surrogate=at(best["surrogate"]), gradient=best["gradient"][row], start_index=win)
 
 
-def clip_start(start: dict, lo, hi, edge: float = EDGE) -> dict:
-    """A start's TUNED values clipped ``edge`` of the box inside its ends (so that they map to a
-    finite, not saturated u)."""
+def clip_start(start: dict, lo, hi) -> dict:
+    """A start's TUNED values clipped into the boxes (e.g. ``DEFAULT_STARTS``' 0.8 m/s for a robot
+    slower than that)."""
     out = dict(start)
     for k, name in enumerate(TUNED):
         if name in out:
-            out[name] = float(np.clip(out[name], lo[k] + edge * (hi[k] - lo[k]), hi[k] - edge * (hi[k] - lo[k])))
+            out[name] = float(np.clip(out[name], lo[k], hi[k]))
     return out
 
 
@@ -618,6 +646,8 @@ def tune(
     learning_rate: float = 0.1,
     weights: ObjectiveWeights = ObjectiveWeights(),
     temps: Temperatures = Temperatures(),
+    final_temps: Temperatures | None = None,
+    schedule: str = "cosine",
     boxes: dict | None = None,
     extra_starts=(),
     layout: str = "batch",
@@ -647,8 +677,13 @@ def tune(
         init: the reference and first start, leaves f32[] or f32[N]; the TUNED fields must lie in
             their boxes.
         steps: Adam steps (>= 1, static: one compile per value).
-        learning_rate: Adam's step in u (the box coordinates before the sigmoid), > 0.
+        learning_rate: Adam's step in u (the box coordinates before the sigmoid; the box spans
+            u in [-2.94, 2.94]), > 0.
         weights, temps: :class:`ObjectiveWeights`, :class:`Temperatures`.
+        final_temps: the temperatures of the last step, reached geometrically from ``temps``
+            (default: ``temps`` throughout).
+        schedule: ``"cosine"`` (default: ``optax.cosine_decay_schedule`` from ``learning_rate``
+            down to 10 % of it at the last step) or ``"constant"``.
         boxes: name -> (lo, hi) for every TUNED name; default :func:`default_boxes` (robot).
         extra_starts: more starting points: dicts of TUNED values replacing ``init``'s (e.g.
             ``DEFAULT_STARTS``) or PursuitParams, leaves f32[] or f32[N], inside the boxes.
@@ -660,7 +695,10 @@ def tune(
     check_int("tune", "steps", steps, lo=1)
     check_range("tune", "learning_rate", learning_rate, 0.0, lo_open=True)
     check_choice("tune", "layout", layout, LAYOUTS)
-    for name, obj, cls in (("weights", weights, ObjectiveWeights), ("temps", temps, Temperatures)):
+    check_choice("tune", "schedule", schedule, SCHEDULES)
+    final_temps = temps if final_temps is None else final_temps
+    for name, obj, cls in (("weights", weights, ObjectiveWeights), ("temps", temps, Temperatures),
+                           ("final_temps", final_temps, Temperatures)):
         if not isinstance(obj, cls):
             raise ValueError(f"{name} must be a {cls.__name__}, got {type(obj).__name__}")
     paths, k, s, f, res = _check_inputs(paths_m, n_valid, starts, distance_px, resolution_m, robot, config)
@@ -676,8 +714,8 @@ def tune(
     u0 = jnp.asarray(np.concatenate([np.broadcast_to(unconstrain(r, lo, hi), (n, len(TUNED))) for r in runs]), dt)
     return _tune_program(paths, k, s, f, res, _leaves_as(robot, dt, (n,)), init_all,
                          jnp.asarray(lo, dt), jnp.asarray(hi, dt), u0, jnp.asarray(learning_rate, dt),
-                         _leaves_as(weights, dt), _leaves_as(temps, dt), config=config, steps=int(steps),
-                         layout=layout, n_starts=len(runs))
+                         _leaves_as(weights, dt), _leaves_as(temps, dt), _leaves_as(final_temps, dt),
+                         config=config, steps=int(steps), layout=layout, n_starts=len(runs), schedule=schedule)
 
 
 @functools.partial(jax.jit, static_argnames=("config",))
@@ -698,8 +736,7 @@ def gradient_check(params: PursuitParams, paths_m, n_valid, starts, distance_px,
     swamps a difference quotient of a 1000-step rollout.
 
     Args:
-        params: the point, leaves f[] or f[N] (e.g. ``TuneResult.params``); the TUNED fields
-            strictly inside their boxes.
+        params: the point, leaves f[] or f[N] (e.g. ``TuneResult.params``), inside the boxes.
         paths_m, ..., config: as :func:`tune`.
         grad: optional f[N, K] gradient to check (e.g. ``TuneResult.gradient`` of a float64
             ``tune``); default: ``jax.grad`` of the surrogate here.
@@ -708,23 +745,22 @@ def gradient_check(params: PursuitParams, paths_m, n_valid, starts, distance_px,
 
     Returns:
         dict of NumPy arrays: ``grad`` and ``fd`` f[N, K] (d surrogate / d u, K in TUNED order),
-        ``rel_err`` f[N, K] = |grad - fd| / max(|grad|, |fd|, atol), ``surrogate`` f[N].
+        ``rel_err`` f[N, K] = |grad - fd| / max(|grad|, |fd|, atol), ``at_end`` bool[N, K] (the
+        coordinate sits on a box end: the difference quotient reaches past it, where a clamp may
+        kink, e.g. the wheel limit at the top speed), ``surrogate`` f[N].
     """
     paths, k, s, f, res = _check_inputs(paths_m, n_valid, starts, distance_px, resolution_m, robot, config)
     lo, hi = _check_boxes(boxes, robot)
     n = paths.shape[0]
     _check_init(params, lo, hi, n)
     check_range("gradient_check", "h", h, 0.0, lo_open=True)
-    with np.errstate(divide="ignore"):
-        u_host = np.broadcast_to(unconstrain(params, lo, hi, edge=0.0), (n, len(TUNED)))
-    if not np.all(np.isfinite(u_host)):
-        raise ValueError("gradient_check: params must lie strictly inside their boxes (a gain of exactly 0 has "
-                         "no finite u)")
+    u_host = np.array(np.broadcast_to(unconstrain(params, lo, hi), (n, len(TUNED))))
     base = jax.tree.map(lambda x: np.broadcast_to(np.asarray(x, np.float64), (n,)), params)
+    a = SIGMOID_MARGIN
 
-    def surr(u):  # the box map on the host (no eager device ops), then one compiled program
-        x = lo + (hi - lo) / (1.0 + np.exp(-u))
-        p = dataclasses.replace(base, **{name: x[:, j] for j, name in enumerate(TUNED)})
+    def surr(u):  # constrain() on the host (no eager device ops, no range checks past a box end)
+        x = lo + (hi - lo) * (1.0 / (1.0 + np.exp(-u)) - a) / (1.0 - 2.0 * a)
+        p = _replace(base, {name: x[:, j] for j, name in enumerate(TUNED)})
         return np.asarray(evaluate(p, paths, k, s, f, res, robot, config, weights, temps)[0], np.float64)
 
     if grad is None:
@@ -738,7 +774,8 @@ def gradient_check(params: PursuitParams, paths_m, n_valid, starts, distance_px,
     eye = np.eye(len(TUNED)) * h
     fd = np.stack([(surr(u_host + eye[j]) - surr(u_host - eye[j])) / (2 * h) for j in range(len(TUNED))], axis=1)
     rel = np.abs(g - fd) / np.maximum(np.maximum(np.abs(g), np.abs(fd)), atol)
-    return {"grad": g, "fd": fd, "rel_err": rel, "surrogate": surr(u_host)}
+    at_end = (u_host <= U_MIN + 1e-9) | (u_host >= U_MAX - 1e-9)
+    return {"grad": g, "fd": fd, "rel_err": rel, "at_end": at_end, "surrogate": surr(u_host)}
 
 
 # --------------------------------------------------------------------------------------------
@@ -847,8 +884,8 @@ def grid_for_budget(budget_s: float, seconds_per_point: float, boxes: dict | Non
 
     Starts from ``min_values`` values per name (box ends included) and adds one value at a time
     to the name with the fewest (ties: first in ``order``) whose extra value keeps G x
-    ``seconds_per_point`` within the budget, until no name's does. If even the start does not fit, names at the end of ``order`` drop to one
-    value (their box's middle) first.
+    ``seconds_per_point`` within the budget, until no name's does. If even the start does not
+    fit, names at the end of ``order`` drop to one value (their box's middle) first.
 
     Args:
         budget_s: wall-time budget [s] (> 0).
@@ -927,7 +964,7 @@ def tune_for_path(
         dt: time step [s]; horizon: steps (default :func:`tuning_horizon` of the path at init's speed).
         steps, learning_rate, weights, temps, boxes: as :func:`tune`.
         extra_starts: as :func:`tune`'s, default ``DEFAULT_STARTS``; dict values are clipped
-            into the boxes (1 % inside their ends).
+            into the boxes.
 
     Returns:
         ``init`` with the TUNED fields replaced by the tuned values (Python floats); ``init`` itself
@@ -973,10 +1010,3 @@ def tune_for_path(
                extra_starts=clipped)
     tuned = jax.device_get(out.params)
     return dataclasses.replace(init, **{name: float(np.asarray(getattr(tuned, name))[0]) for name in TUNED})
-
-
-def block_time(fn, *args, **kwargs):
-    """(result, wall seconds) of ``fn(*args, **kwargs)`` with ``jax.block_until_ready``."""
-    t = time.perf_counter()
-    out = jax.block_until_ready(fn(*args, **kwargs))
-    return out, time.perf_counter() - t

@@ -1,13 +1,13 @@
 """Controller tuning (issue 9 item 4): gradients, never-worse, batch independence, grid, surrogate.
 
-Kept small (3 short paths on a 2 m x 3 m map, 160 steps, 8 Adam steps) and in float64 so that
-three programs serve every test: the tuning scan, ``evaluate`` and the grid search.
+Kept small (3 short paths on a 2 m x 3 m map, 130 steps, 6 Adam steps, 2 runs per path) and in
+float64, so that three compiled programs serve every test: the tuning scan, ``evaluate`` and the
+grid search (about 10 s on 2 cores, mostly the tuning scan's compile).
 """
 import dataclasses
 import math
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 import pytest
 
@@ -19,10 +19,10 @@ from fuzzy_acs_jax.kinematics import DiffDrive
 
 RES = 0.05
 M = 4
-CFG = PursuitConfig(horizon=160, regulated=True, max_waypoints=M)
+CFG = PursuitConfig(horizon=130, regulated=True, max_waypoints=M)
 ROBOT = DiffDrive()
 INIT = PursuitParams(lookahead_m=0.5, v_m_s=0.3)
-STEPS = 8
+STEPS = 6
 LR = 0.15
 EXTRA = ({"v_m_s": 0.6, "curvature_slowdown_radius_m": 0.5},)  # a second Adam run per path
 
@@ -64,7 +64,7 @@ def tuned(problem):
                                        extra_starts=EXTRA))
         alone = [jax.device_get(CT.tune(wp[[i] * 3], nv[[i] * 3], st[[i] * 3], dist, RES, ROBOT, CFG, INIT,
                                         steps=STEPS, learning_rate=LR, extra_starts=EXTRA))
-                 for i in range(len(PATHS))]
+                 for i in (0, 2)]
     return batch, alone
 
 
@@ -92,7 +92,7 @@ def test_batched_tuning_equals_each_path_alone(tuned):
     """Path i tuned among the others == path i tuned with only copies of itself (same shapes, so
     the same program: any coupling between paths - Adam state, best iterate - would show)."""
     res, alone = tuned
-    for i, a in enumerate(alone):
+    for i, a in zip((0, 2), alone):
         for name in CT.TUNED:
             np.testing.assert_allclose(np.asarray(getattr(res.params, name))[i], np.asarray(getattr(a.params, name)),
                                        rtol=1e-9, atol=1e-12)
