@@ -40,8 +40,8 @@ import dataclasses
 import math
 import os
 import sys
-import tempfile
 import time
+from pathlib import Path
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
@@ -55,7 +55,7 @@ from fuzzy_acs_jax.buckets import bucket_shape, graph_shape, pad_graph  # noqa: 
 from fuzzy_acs_jax.colony import make_solver  # noqa: E402
 from fuzzy_acs_jax.controller import PursuitConfig  # noqa: E402
 from fuzzy_acs_jax.following import horizon_for, pad_path  # noqa: E402
-from fuzzy_acs_jax.io import versions  # noqa: E402
+from fuzzy_acs_jax.io import versions, write_atomic  # noqa: E402
 from fuzzy_acs_jax.optimum import optimal_path  # noqa: E402
 from fuzzy_acs_jax.presets import get_preset  # noqa: E402
 from fuzzy_acs_jax.rollout import rollout_batch  # noqa: E402
@@ -279,10 +279,7 @@ def figure(rows, m, path):
     fig.suptitle("built-in map, thesis query, every seed: planned (dashed) and driven at 0.5 m lookahead "
                  "(green: clean, red: collided)", fontsize=9)
     fig.tight_layout()
-    os.makedirs(os.path.dirname(path), exist_ok=True)
-    tmp = path + ".tmp.png"
-    fig.savefig(tmp, dpi=110)
-    os.replace(tmp, path)
+    write_atomic(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"), suffix=".png")
     plt.close(fig)
 
 
@@ -317,11 +314,9 @@ def main():
     wall = time.perf_counter() - t0
     import pandas as pd
 
-    os.makedirs(args.out, exist_ok=True)
     csv = pd.DataFrame([{k: v_ for k, v_ in r.items() if k not in ("path", "trajectory")} for r in rows])
-    tmp = os.path.join(args.out, "navigation_runs.csv.tmp")
-    csv.to_csv(tmp, index=False)
-    os.replace(tmp, os.path.join(args.out, "navigation_runs.csv" if not args.small else "navigation_runs_small.csv"))
+    write_atomic(os.path.join(args.out, "navigation_runs.csv" if not args.small else "navigation_runs_small.csv"),
+                 lambda tmp: csv.to_csv(tmp, index=False), suffix=".csv")
     cl, cl_config, cl_compile = bench_closed_loop(1 if args.small else 3)
     info = cl.closed_loop
     v = versions()
@@ -353,9 +348,7 @@ def main():
     out = "\n".join(text) + "\n"
     print(out)
     target = os.path.join(args.out, "navigation.md" if not args.small else "navigation_small.md")
-    with tempfile.NamedTemporaryFile("w", dir=args.out, delete=False, suffix=".tmp") as fh:
-        fh.write(out)
-    os.replace(fh.name, target)
+    write_atomic(target, lambda tmp: Path(tmp).write_text(out), suffix=".md")
 
 
 if __name__ == "__main__":
