@@ -35,8 +35,8 @@ What runs (times: best wall time of ``repeats`` calls after a warm-up call,
    tuned numbers; the partials on a box end are reported apart: there the difference quotient
    reaches past the end, e.g. beyond the top speed where the wheel limits clip).
 
-The learning rate, the temperatures and ``DEFAULT_STARTS`` were chosen on this batch (seed 0);
-``--seed 1`` draws other queries (a held-out check).
+The learning rate, the temperatures and ``DEFAULT_STARTS`` were chosen on the batches of query
+seeds 0 and 1; ``--seed 2`` draws other queries (the held-out check).
 
 Run: ``python experiments/tune_controller.py`` (about 3 minutes on 2 cores, planning included) or ``--small`` (the
 built-in map, 4 paths, 20 steps: a smoke run). Prints a markdown table and writes it to
@@ -247,7 +247,7 @@ def compare(label, common, steps, lr, extra, per_point, repeats):
 def main():
     args = _parse()
     steps = args.steps or (20 if args.small else 100)
-    repeats = 1 if args.small else 2
+    repeats = 1 if args.small else 3
     robot = DiffDrive()
     canvas, paths, plan_s = plan_paths(args.small, args.queries, args.seed)
     wp, nv, st, m, horizon = batch(paths)
@@ -261,12 +261,21 @@ def main():
         print(text)
         lines.append(text)
 
-    # the batching layouts (a few Adam steps each), the grid's cost per point (a probe grid)
-    probe = 3 if args.small else 5
-    layout_s = {}
-    for layout in CT.LAYOUTS:
-        _, _, t = timed(lambda: CT.tune(*common, INIT, steps=probe, learning_rate=args.lr, layout=layout), repeats)
-        layout_s[layout] = t / (probe + 2)
+    # the batching layouts (a few Adam steps of the multi-start run each, interleaved rounds: the
+    # machine is shared), the grid's cost per point (a probe grid)
+    probe = 3 if args.small else 10
+    layout_fns = {layout: (lambda layout=layout: CT.tune(*common, INIT, steps=probe, learning_rate=args.lr,
+                                                          layout=layout, extra_starts=CT.DEFAULT_STARTS))
+                  for layout in CT.LAYOUTS}
+    for f in layout_fns.values():
+        jax.block_until_ready(f())
+    layout_s = {layout: math.inf for layout in CT.LAYOUTS}
+    rounds = 1 if args.small else 5
+    for _ in range(rounds):
+        for layout, f in layout_fns.items():
+            t = time.perf_counter()
+            jax.block_until_ready(f())
+            layout_s[layout] = min(layout_s[layout], (time.perf_counter() - t) / (probe + 2))
     probe_grid = CT.grid_for_budget(1.0, 1.0 / 32, robot=robot)  # 2 values each: 32 points
     _, _, probe_s = timed(lambda: CT.grid_search(*common, probe_grid, base=INIT), repeats)
     per_point = probe_s / 32
@@ -351,8 +360,9 @@ def main():
                 f"{k} {np.max(rel[~end[:, j], j]) if (~end[:, j]).any() else math.nan:.1e}"
                 for j, k in enumerate(CT.TUNED)) + ".")
         out()
-    out(f"Batching layout (value and gradient of the surrogate, {n} paths x {horizon} steps, s per evaluation): "
-        + ", ".join(f"`{k}` {t:.3f}" for k, t in layout_s.items()) + "; `tune` uses `batch`. Grid: "
+    out(f"Batching layout (value and gradient of the surrogate, {1 + len(CT.DEFAULT_STARTS)} runs x {n} paths x "
+        f"{horizon} steps, s per evaluation, best of {rounds} interleaved rounds): "
+        + ", ".join(f"`{k}` {t:.3f}" for k, t in layout_s.items()) + "; `tune`'s default is `batch`. Grid: "
         f"{1e3 * per_point:.1f} ms per grid point over all {n} paths (a 32-point probe).")
     out()
     r = runs[-1]

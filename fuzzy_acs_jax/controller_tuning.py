@@ -95,11 +95,12 @@ __all__ = [
 TUNED = ("lookahead_m", "v_m_s", "lookahead_gain_s", "curvature_slowdown_radius_m", "approach_slowdown_dist_m")
 
 #: How :func:`tune` batches the paths: ``"batch"`` (``rollout_batch``, paths on the minor axis) or
-#: ``"vmap"`` (``jax.vmap(rollout)``). Measured on this project's shared 2-core CPU
-#: (``experiments/tune_controller.py`` prints both): one value-and-gradient evaluation of 26 paths
-#: took 0.020 s with "batch" and 0.033 s with "vmap" at 468 steps (``--seed 1``), 0.019 s each at
-#: 542 steps (seed 0); "batch" also compiles the Adam scan faster (about 6 s vs 12 s at 4 paths).
-#: So "batch" is the default; on a GPU vmap is as good (``rollout_batch``'s docstring).
+#: ``"vmap"`` (``jax.vmap(rollout)``). Measured on this project's shared 2-core CPU (interleaved
+#: rounds, 26 paths x 542 steps, ``experiments/tune_controller.py`` prints it too): one
+#: value-and-gradient evaluation took 0.048 s ("batch") vs 0.047 s ("vmap") with 4 runs per path,
+#: 0.023 s vs 0.021 s with one; "batch" compiles the Adam scan faster (7.4 s vs 8.5 s) and is the
+#: faster layout for the forward rollouts of the grid search (``bench_rollout.py``). For the
+#: gradient neither is reliably faster here; "batch" is the default. On a GPU vmap is as good.
 LAYOUTS = ("batch", "vmap")
 
 #: Learning-rate schedules of :func:`tune`.
@@ -114,12 +115,15 @@ U_MAX = math.log((1.0 - SIGMOID_MARGIN) / SIGMOID_MARGIN)
 U_MIN = -U_MAX
 
 #: Extra Adam starts for ``tune(..., extra_starts=DEFAULT_STARTS)`` and :func:`tune_for_path`
-#: (TUNED values replacing the reference's; with the reference itself, four runs per path): the
-#: regulation on at MATLAB's lookahead and speed; fast (0.8 m/s) with a 1 m curvature slow-down
-#: and a 0.3 m lookahead; fast alone. Clipped into the boxes by :func:`tune_for_path` (:func:`clip_start`).
-#: Chosen on ``experiments/tune_controller.py``'s batch: the second one gives most paths' best.
+#: (TUNED values replacing the reference's; with the reference itself, four runs per path): all
+#: three regulation terms' neighbours on, a little faster (0.6 m/s, lookahead gain 0.3 s,
+#: curvature radius 0.5 m); fast (0.8 m/s) with a 1 m curvature slow-down and a 0.3 m lookahead;
+#: fast alone. Clipped into the boxes by :func:`tune_for_path` (:func:`clip_start`). Chosen on
+#: ``experiments/tune_controller.py``'s batches of query seeds 0 and 1 (seed 2 held out): the
+#: second start gives most paths' best, and a start with the regulation on is needed because a
+#: gain of 0 has a zero gradient (its dead zone).
 DEFAULT_STARTS = (
-    {"lookahead_gain_s": 0.5, "curvature_slowdown_radius_m": 1.0, "approach_slowdown_dist_m": 1.0},
+    {"lookahead_m": 0.5, "v_m_s": 0.6, "lookahead_gain_s": 0.3, "curvature_slowdown_radius_m": 0.5},
     {"lookahead_m": 0.3, "v_m_s": 0.8, "curvature_slowdown_radius_m": 1.0},
     {"v_m_s": 0.8},
 )
@@ -160,10 +164,12 @@ class Temperatures:
         clearance_m: soft-min of the clearance and its softplus hinges [m]. Default 0.002 m.
         cross_track_m: soft-max of the cross-track error [m]. Default 0.002 m.
 
-    The defaults were chosen on ``experiments/tune_controller.py``'s batch: with 0.02 / 0.005 /
-    0.005 m the soft-max of cross-track errors of a few mm was nearly a mean, and Adam settled
-    on lookaheads 5-9 cm longer than the true objective's best (96 % vs 85 % of the paths at least
-    as good as the equal-time grid, at 4 starts x 100 steps).
+    The defaults were chosen on ``experiments/tune_controller.py``'s batch (query seed 0): with
+    0.02 / 0.005 / 0.005 m the soft-max of cross-track errors of a few mm was nearly a mean, and
+    Adam settled on lookaheads 5-9 cm longer than the true objective's best (96 % vs 85 % of the
+    paths at least as good as the equal-time grid, at 4 starts x 100 steps). A goal temperature
+    growing with the step length (so that the soft step count is smooth in the arrival time at
+    any speed) was tried and did not help.
     """
 
     goal_m: float | Array = 0.01
