@@ -48,7 +48,6 @@ import argparse
 import math
 import os
 import sys
-import tempfile
 import time
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
@@ -61,7 +60,7 @@ from fuzzy_acs_jax import controller_tuning as CT  # noqa: E402
 from fuzzy_acs_jax import maps, plan  # noqa: E402
 from fuzzy_acs_jax.controller import PursuitConfig, PursuitParams  # noqa: E402
 from fuzzy_acs_jax.following import pad_path  # noqa: E402
-from fuzzy_acs_jax.io import versions  # noqa: E402
+from fuzzy_acs_jax.io import versions, write_atomic  # noqa: E402
 from fuzzy_acs_jax.kinematics import DiffDrive  # noqa: E402
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -205,19 +204,13 @@ def median(x):
     return float(np.median(np.asarray(x, np.float64)))
 
 
-def write_atomic(path, text):
-    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=os.path.dirname(os.path.abspath(path)), prefix=".tune_controller.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as f:
+def write_text(path, text):
+    """``text`` to ``path`` atomically (``io.write_atomic``: a temporary file, then a rename)."""
+    def write(tmp):
+        with open(tmp, "w") as f:
             f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+
+    write_atomic(path, write, suffix=".md")
 
 
 def compare(label, common, steps, lr, extra, per_point, repeats):
@@ -383,7 +376,7 @@ def main():
         f"{'' if args.steps is None else f' --steps {args.steps}'}{'' if args.lr == 0.1 else f' --lr {args.lr:g}'}"
         f"{'' if args.seed == 0 else f' --seed {args.seed}'}{'' if args.queries == 2 else f' --queries {args.queries}'}`.")
     if not args.small:
-        write_atomic(args.out, "\n".join(lines) + "\n")
+        write_text(args.out, "\n".join(lines) + "\n")
 
 
 if __name__ == "__main__":
