@@ -7,6 +7,18 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 # default level. Benchmarks (experiments/) never run under this flag.
 TEST_XLA_OPT = "" if os.environ.get("FUZZY_ACS_TEST_XLA_OPT") == "default" else "--xla_backend_optimization_level=0"
 os.environ.setdefault("XLA_FLAGS", f"--xla_force_host_platform_device_count=1 {TEST_XLA_OPT}".strip())
+# Compile once per test run, not once per test and worker: the two pytest-xdist workers compile
+# many of the same programs (the shared fixtures' colonies, plan() on the same small problems).
+# JAX's persistent compilation cache, in a folder shared by this run's workers (xdist's run id)
+# and fresh for every run, serves the repeats with the executables XLA compiled (the same bits).
+# FUZZY_ACS_TEST_CACHE=off turns it off.
+if os.environ.get("FUZZY_ACS_TEST_CACHE") != "off":
+    import tempfile
+
+    _RUN = os.environ.get("PYTEST_XDIST_TESTRUNUID") or f"pid{os.getpid()}"
+    os.environ.setdefault("JAX_COMPILATION_CACHE_DIR", os.path.join(tempfile.gettempdir(), f"fuzzy-acs-tests-{_RUN}"))
+    os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "0")
+    os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_ENTRY_SIZE_BYTES", "-1")
 
 import numpy as np
 import pytest

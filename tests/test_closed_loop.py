@@ -13,7 +13,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from fuzzy_acs_jax import DiffDrive, build_problem, follow, maps, navigate, plan
+from fuzzy_acs_jax import DiffDrive, build_problem, maps, navigate, plan
 from fuzzy_acs_jax import closed_loop as CL
 from fuzzy_acs_jax.controller import PursuitConfig, PursuitParams
 from fuzzy_acs_jax.following import pad_path
@@ -74,10 +74,15 @@ def test_best_path_is_driven_cleanly_and_follow_reproduces_it(room_problem):
     hist = np.asarray(res.colony.best_history)
     assert np.all(np.diff(hist[np.isfinite(hist)]) <= 0)          # the best robot cost never gets worse
     assert math.isclose(float(hist[-1]), cl["robot_cost"], rel_tol=1e-6)
-    f = follow(res, params=loop.pursuit, robot=loop.robot, dt=cl["dt"], horizon=cl["horizon"])
-    assert f.reached and not f.collided
-    assert math.isclose(f.metrics["time_to_goal_s"], cl["time_to_goal_s"], rel_tol=1e-6)
-    assert math.isclose(f.metrics["min_clearance_m"], cl["min_clearance_m"], abs_tol=1e-5)
+    # planned and followed by the same robot through navigate(): the same program (cached), the same
+    # path, and the drive afterwards reproduces the one inside the colony
+    nav = navigate(room_problem.map, room_problem.start_xy, room_problem.goal_xy, spacing=3, radius=12,
+                   robot=loop.robot, pursuit=loop.pursuit, preset="safe", seed=3, n_ants=6, n_iters=8,
+                   closed_loop=True)
+    np.testing.assert_array_equal(nav.plan.waypoints, res.waypoints)
+    assert nav.reached and not nav.collided and nav.plan.closed_loop["controller"] == CL.ClosedLoop(loop).describe()
+    assert math.isclose(nav.time_to_goal_s, cl["time_to_goal_s"], rel_tol=1e-6)
+    assert math.isclose(nav.min_clearance_m, cl["min_clearance_m"], abs_tol=1e-5)
     short = max(0.0, float(loop.margin_m) - cl["min_clearance_m"])
     expect = (cl["time_to_goal_s"] * float(loop.pursuit.v_m_s) + float(loop.w_margin) * short) / RES
     assert math.isclose(cl["robot_cost"], expect, rel_tol=1e-5)
@@ -89,11 +94,6 @@ def test_best_path_is_driven_cleanly_and_follow_reproduces_it(room_problem):
                  closed_loop=CL.ClosedLoop(loop))
     np.testing.assert_array_equal(again.waypoints, res.waypoints)
     assert again.timing["compile_s"] < 1.0 and again.closed_loop["robot_cost"] == cl["robot_cost"]
-    nav = navigate(room_problem.map, room_problem.start_xy, room_problem.goal_xy, spacing=3, radius=12,
-                   robot=loop.robot, pursuit=loop.pursuit, preset="safe", seed=3, n_ants=6, n_iters=8,
-                   closed_loop=True)  # planned and followed by the same robot
-    assert nav.reached and not nav.collided and nav.time_to_goal_s == f.metrics["time_to_goal_s"]
-    assert nav.plan.closed_loop["controller"] == CL.ClosedLoop(loop).describe()
 
 
 def test_batched_seed_k_equals_single_and_no_recompile_across_controllers(room_problem):
