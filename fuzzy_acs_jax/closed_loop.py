@@ -154,11 +154,9 @@ def make_closed_loop_solver(config: ColonyConfig, pconfig: PursuitConfig, *, bat
 
 @functools.lru_cache(maxsize=16)
 def _jitted(config, pconfig, batched):
-    f = functools.partial(_solve, config=config, pconfig=pconfig)
     if not batched:
-        return jax.jit(f)
-    config = config.replace(early_exit=False)
-    f = functools.partial(_solve, config=config, pconfig=pconfig)
+        return jax.jit(functools.partial(_solve, config=config, pconfig=pconfig))
+    f = functools.partial(_solve, config=config.replace(early_exit=False), pconfig=pconfig)
 
     def many(graph, params, keys, loop, distance_px, resolution_m):
         p_axes = jax.tree.map(lambda x: 0 if jnp.ndim(x) > 0 else None, params)
@@ -232,7 +230,7 @@ def run(problem: Problem, params: Params, config: ColonyConfig, spec: ClosedLoop
     loop = spec.loop
     horizon = default_horizon(problem, loop.pursuit, spec.dt) if spec.horizon is None else spec.horizon
     pconfig = loop_config(config.max_steps, horizon, spec.dt, spec.mode, spec.integrator)
-    dist = jnp.asarray(maps_lib.distance_field_px(problem.map.occupied), jnp.float32)
+    dist = jnp.asarray(maps_lib.distance_field_px(problem.map.occupied, problem.distance), jnp.float32)
     res = jnp.float32(problem.map.resolution_m)
     args = (problem.graph, params, jax.random.key(int(seed)), loop, dist, res)
     t = time.perf_counter()

@@ -511,7 +511,7 @@ def builtin_map() -> OccupancyMap:
 # ----------------------------------------------------------------------------------------------
 # Clearance of a robot footprint (used by the pure pursuit rollout, fuzzy_acs_jax.rollout)
 # ----------------------------------------------------------------------------------------------
-def distance_field_px(occupancy: np.ndarray) -> np.ndarray:
+def distance_field_px(occupancy: np.ndarray, dist: np.ndarray | None = None) -> np.ndarray:
     """:func:`distance_field` capped at H + W, for :func:`clearance_m`.
 
     The cap keeps the bilinear lookup from multiplying an infinity by a zero weight on a map with
@@ -519,6 +519,7 @@ def distance_field_px(occupancy: np.ndarray) -> np.ndarray:
 
     Args:
       occupancy: bool [H, W], True = blocked.
+      dist: optional precomputed :func:`distance_field` of ``occupancy`` (``Problem.distance``).
     Returns:
       f32 [H, W] distance in pixels (0 on blocked pixels; H + W where nothing is blocked).
     """
@@ -526,7 +527,7 @@ def distance_field_px(occupancy: np.ndarray) -> np.ndarray:
     if occ.ndim != 2:
         raise ValueError(f"occupancy must be a 2-D bool array, got shape {occ.shape}")
     h, w = occ.shape
-    return np.minimum(distance_field(occ), np.float32(h + w))
+    return np.minimum(distance_field(occ) if dist is None else dist, np.float32(h + w))
 
 
 def clearance_m(position, distance_px, resolution_m, footprint_radius_m):
