@@ -1,0 +1,135 @@
+"""The CLI's persistent compilation cache (fuzzy_acs_jax.compile_cache): a second run is a hit and
+plans the same path; off (the flag or the environment) writes nothing; an unwritable folder warns
+and the command still succeeds; importing the package turns nothing on.
+
+The commands run as subprocesses (the cache is per process, set before the first compile), on a
+12 x 12 matrix map with 2 ants x 3 iterations; the independent ones run side by side."""
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from fuzzy_acs_jax import cli, compile_cache
+
+SMALL = ("--start", "1", "1", "--goal", "10", "10", "--spacing", "1", "--radius", "3", "--ants", "2",
+         "--iters", "3", "--quiet")
+
+
+def _env(tmp, **extra):
+    env = {k: v for k, v in os.environ.items()
+           if not k.startswith(("JAX_COMPILATION_CACHE", "JAX_PERSISTENT_CACHE", "FUZZY_ACS_COMPILE_CACHE"))}
+    env["XDG_CACHE_HOME"] = str(tmp / "xdg")  # the default folder, were anything to fall back to it
+    env.update(extra)
+    return env
+
+
+def _start(map_path, out, env, *flags):
+    return subprocess.Popen([sys.executable, "-m", "fuzzy_acs_jax.cli", "plan", str(map_path), *SMALL,
+                             "--json", str(out), *flags], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+
+
+def _finish(proc, out):
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 0, stderr
+    return json.loads(out.read_text()), stderr
+
+
+def _files(folder):
+    return sorted(f for _, _, fs in os.walk(folder) for f in fs) if os.path.exists(folder) else []
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    """Every subprocess of this file: the first cached run beside the independent ones, then the second."""
+    tmp = tmp_path_factory.mktemp("cc")
+    m = tmp / "room.txt"
+    rows = np.zeros((12, 12), int)
+    rows[2:9, 6] = 1
+    m.write_text("\n".join(" ".join(map(str, r)) for r in rows))
+    cache = tmp / "cache"
+    (tmp / "a_file").write_text("not a folder")
+    cases = {
+        "first": (_env(tmp / "c", FUZZY_ACS_COMPILE_CACHE=str(cache)), ()),
+        "env_off": (_env(tmp / "off", FUZZY_ACS_COMPILE_CACHE="off"), ()),
+        "flag_off": (_env(tmp / "flag", FUZZY_ACS_COMPILE_CACHE=str(tmp / "flag_cache")), ("--no-compile-cache",)),
+        "unwritable": (_env(tmp / "bad", FUZZY_ACS_COMPILE_CACHE=str(tmp / "a_file" / "xla")), ()),
+    }
+    procs = {name: _start(m, tmp / f"{name}.json", env, *flags) for name, (env, flags) in cases.items()}
+    importer = subprocess.Popen(
+        [sys.executable, "-c", "import fuzzy_acs_jax, jax; print(jax.config.jax_compilation_cache_dir, "
+                               "fuzzy_acs_jax.compile_cache.enabled_dir())"],
+        env=_env(tmp / "imp"), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    res = {name: _finish(p, tmp / f"{name}.json") for name, p in procs.items()}
+    res["files_after_first"] = _files(cache)
+    res["second"] = _finish(_start(m, tmp / "second.json", cases["first"][0]), tmp / "second.json")
+    res["import"] = importer.communicate(timeout=120)[0].split()
+    res["tmp"], res["cache"] = tmp, cache
+    return res
+
+
+def test_second_run_is_a_cache_hit_with_the_same_path(runs):
+    first, _ = runs["first"]
+    second, _ = runs["second"]
+    assert any(f.startswith("jit__solve") for f in runs["files_after_first"]), runs["files_after_first"]
+    assert first["timing"]["compile_cache"] == "miss" and second["timing"]["compile_cache"] == "hit"
+    assert first["timing"]["compile_cache_dir"] == str(runs["cache"])
+    assert second["success"] and second["waypoints"] == first["waypoints"] and second["length"] == first["length"]
+    for key in ("import_s", "build_s", "trace_s", "lower_s", "xla_s", "compile_s", "run_s", "total_s", "command_s"):
+        assert second["timing"][key] >= 0.0, key
+    assert not os.path.exists(runs["tmp"] / "c" / "xdg")  # the named folder, not the default one
+
+
+@pytest.mark.parametrize("name", ["env_off", "flag_off"])
+def test_off_writes_nothing(runs, name):
+    data, _ = runs[name]
+    assert data["success"] and data["timing"]["compile_cache"] == "off"
+    assert data["timing"]["compile_cache_dir"] is None
+    assert data["waypoints"] == runs["first"][0]["waypoints"]
+    tmp = runs["tmp"]
+    assert not os.path.exists(tmp / name.replace("env_", "").replace("_off", "") / "xdg")
+    assert not os.path.exists(tmp / "flag_cache")
+
+
+def test_unwritable_folder_warns_once_and_runs_without(runs):
+    data, stderr = runs["unwritable"]
+    assert data["success"] and data["timing"]["compile_cache"] == "off"
+    assert data["waypoints"] == runs["first"][0]["waypoints"]
+    warnings = [ln for ln in stderr.splitlines() if "compilation cache" in ln]
+    assert len(warnings) == 1 and "cannot be written" in warnings[0] and "a_file" in warnings[0]
+
+
+def test_import_turns_nothing_on(runs):
+    assert runs["import"] == ["None", "None"]
+    assert not os.path.exists(runs["tmp"] / "imp" / "xdg")
+
+
+def test_folder_order(monkeypatch, tmp_path):
+    for var in ("JAX_COMPILATION_CACHE_DIR", compile_cache.ENV):
+        monkeypatch.delenv(var, raising=False)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "x"))
+    assert compile_cache.cache_dir() == str(tmp_path / "x" / "fuzzy-acs-jax" / "xla")
+    monkeypatch.delenv("XDG_CACHE_HOME")
+    assert compile_cache.cache_dir() == os.path.join(os.path.expanduser("~"), ".cache", "fuzzy-acs-jax", "xla")
+    monkeypatch.setenv(compile_cache.ENV, str(tmp_path / "mine"))
+    assert compile_cache.cache_dir() == str(tmp_path / "mine")
+    monkeypatch.setenv("JAX_COMPILATION_CACHE_DIR", str(tmp_path / "jax"))  # JAX's own variable wins
+    assert compile_cache.cache_dir() == str(tmp_path / "jax")
+    assert compile_cache.cache_dir(str(tmp_path / "arg")) == str(tmp_path / "arg")
+    for off in ("off", "OFF", "0", "no", "false", "none"):
+        monkeypatch.setenv(compile_cache.ENV, off)
+        assert compile_cache.disabled_by_env()
+
+
+def test_help_says_where_and_how_to_turn_it_off(capsys):
+    for args in (["--help"], ["plan", "--help"], ["follow", "--help"], ["navigate", "--help"],
+                 ["study", "run", "--help"]):
+        assert cli.main(args) == 0
+        text = " ".join(capsys.readouterr().out.split())
+        assert "compilation cache" in text and "FUZZY_ACS_COMPILE_CACHE=off" in text, args
+        assert compile_cache.cache_dir() in text or "off (" in text
+        if args != ["--help"]:
+            assert "--no-compile-cache" in text, args
