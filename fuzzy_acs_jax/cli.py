@@ -278,6 +278,18 @@ def _add_planning_args(p):
                         "lattice_waypoints keep the colony's; the gap to the optimum stays the lattice path's")
 
 
+def _add_cache_arg(p):
+    p.add_argument("--no-compile-cache", action="store_true",
+                   help="do not read or write the persistent compilation cache (see 'compilation cache' below; "
+                        "also $FUZZY_ACS_COMPILE_CACHE=off)")
+
+
+def _cache_epilog(epilog: str) -> str:
+    from .compile_cache import help_text
+
+    return epilog + "\n" + help_text()
+
+
 def _add_follow_args(p):
     """The pure pursuit and rollout options 'follow' and 'navigate' share (metres, seconds, radians)."""
     p.add_argument("--lookahead", type=_number("--lookahead"), default=0.2, help="lookahead distance in m, > 0 (default 0.2)")
@@ -301,13 +313,14 @@ def _add_follow_args(p):
 
 def build_parser() -> argparse.ArgumentParser:
     raw = argparse.RawDescriptionHelpFormatter
-    parser = _Parser(prog="fuzzy-acs", description=_TOP_HELP, epilog=_EXIT_CODES, formatter_class=raw)
+    parser = _Parser(prog="fuzzy-acs", description=_TOP_HELP, epilog=_cache_epilog(_EXIT_CODES), formatter_class=raw)
     parser.add_argument("--version", action="version", version=_version(),
                         help="print the package and jax versions and exit")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     p = sub.add_parser("plan", help="plan a path on a map and report its length (and the optimum)",
-                       description=_PLAN_HELP, epilog=_EXIT_CODES, formatter_class=raw)
+                       description=_PLAN_HELP, epilog=_cache_epilog(_EXIT_CODES), formatter_class=raw)
     _add_planning_args(p)
+    _add_cache_arg(p)
     p.add_argument("--optimal", action="store_true", help="also compute the exact lattice optimum and the gap to it")
     p.add_argument("--json", metavar="OUT", help="write the result as JSON (written atomically; folders are created)")
     p.add_argument("--plot", metavar="OUT.png", help="write a figure: map, pheromone, best path, optimum, convergence "
@@ -315,8 +328,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
 
     f = sub.add_parser("follow", help="plan (or read a planned path) and follow it with pure pursuit",
-                       description=_FOLLOW_HELP, epilog=_EXIT_CODES, formatter_class=raw)
+                       description=_FOLLOW_HELP, epilog=_cache_epilog(_EXIT_CODES), formatter_class=raw)
     _add_planning_args(f)
+    _add_cache_arg(f)
     f.add_argument("--waypoints", metavar="PLAN.json", help="follow the waypoints of a 'fuzzy-acs plan --json' file "
                    "instead of planning (its map is used unless MAP is given; the planning options are then unused)")
     _add_follow_args(f)
@@ -327,8 +341,9 @@ def build_parser() -> argparse.ArgumentParser:
     f.add_argument("--quiet", action="store_true", help="print nothing but errors")
 
     n = sub.add_parser("navigate", help="plan, refine and follow in one run, and report the verdict",
-                       description=_NAVIGATE_HELP, epilog=_NAVIGATE_EXIT, formatter_class=raw)
+                       description=_NAVIGATE_HELP, epilog=_cache_epilog(_NAVIGATE_EXIT), formatter_class=raw)
     _add_planning_args(n)
+    _add_cache_arg(n)
     _add_follow_args(n)
     n.add_argument("--optimal", action="store_true", help="also compute the exact lattice optimum and the gap to it")
     n.add_argument("--closed-loop", action="store_true",
@@ -386,10 +401,11 @@ def _memory(text):
 
 def _add_study_parsers(sub, raw):
     st = sub.add_parser("study", help="run a declared study into a folder, or report one",
-                        description=_STUDY_HELP, epilog=_EXIT_CODES, formatter_class=raw)
+                        description=_STUDY_HELP, epilog=_cache_epilog(_EXIT_CODES), formatter_class=raw)
     ss = st.add_subparsers(dest="study_command", metavar="STUDY_COMMAND")
-    r = ss.add_parser("run", help="run (or resume) a study", description=_STUDY_RUN_HELP, epilog=_EXIT_CODES,
-                      formatter_class=raw)
+    r = ss.add_parser("run", help="run (or resume) a study", description=_STUDY_RUN_HELP,
+                      epilog=_cache_epilog(_EXIT_CODES), formatter_class=raw)
+    _add_cache_arg(r)
     r.add_argument("spec", metavar="SPEC.toml", help="the study declaration")
     r.add_argument("--out", required=True, metavar="FOLDER", help="the study folder (made if absent; resumed if "
                    "it holds this study; refused if it holds another)")
@@ -659,6 +675,7 @@ def _cmd_plan(args) -> int:
 
 def _emit(res, args, command) -> int:
     """Writes what was asked for (JSON, figure, animation) and prints the one human line."""
+    _add_startup(res)
     try:
         with _Progress(command, not args.quiet) as progress:
             if args.json:
@@ -811,6 +828,52 @@ def _cmd_navigate(args) -> int:
     return _emit(res, args, "navigate")
 
 
+#: What the command's start-up took (``_start_jax``): ``import_s`` and ``compile_cache_dir``; the
+#: JSON's "timing" gains them, and ``command_s`` (from the CLI's start to the result).
+_STARTUP: dict = {}
+_FIRST_CALL = True
+
+
+def _start_jax(args) -> None:
+    """Turns the persistent compilation cache on (unless --no-compile-cache or
+    $FUZZY_ACS_COMPILE_CACHE=off) before anything compiles, and imports JAX and the planner,
+    timed (``_STARTUP``)."""
+    from . import compile_cache
+
+    _STARTUP.clear()
+    compiles = args.command in ("plan", "follow", "navigate") or (
+        args.command == "study" and getattr(args, "study_command", None) == "run")
+    if not compiles:
+        return
+    import fuzzy_acs_jax as pkg
+
+    t = time.perf_counter()
+    if getattr(args, "no_compile_cache", False) or compile_cache.disabled_by_env():
+        compile_cache.disable_compile_cache()
+        folder = None
+    else:
+        folder = compile_cache.enable_compile_cache()
+    # the package (JAX with it) is imported before this module runs: its own clock says how long
+    # (once per process: a second main() in the same process imports nothing)
+    global _FIRST_CALL
+    imported = getattr(pkg, "_IMPORT_END", t) - getattr(pkg, "_IMPORT_START", t) if _FIRST_CALL else 0.0
+    start = min(getattr(pkg, "_IMPORT_START", t), t) if _FIRST_CALL else t
+    _FIRST_CALL = False
+    _STARTUP.update(import_s=imported, cache_setup_s=time.perf_counter() - t, compile_cache_dir=folder)
+    _STARTUP["_start"] = start
+
+
+def _add_startup(res) -> None:
+    """The command's start-up times into ``res.timing`` (a PlanResult's, or navigate's and its plan's)."""
+    if not _STARTUP:
+        return
+    extra = {k: v for k, v in _STARTUP.items() if not k.startswith("_")}
+    extra["command_s"] = time.perf_counter() - _STARTUP["_start"]
+    for timing in (getattr(res, "timing", None), getattr(getattr(res, "plan", None), "timing", None)):
+        if isinstance(timing, dict):
+            timing.update(extra)
+
+
 def main(argv=None) -> int:
     """Runs the command line; returns the exit status (argparse's own exits included)."""
     parser = build_parser()
@@ -821,6 +884,7 @@ def main(argv=None) -> int:
     if args.command is None:
         parser.print_help()
         return 0
+    _start_jax(args)
     if args.command == "plan":
         return _cmd_plan(args)
     if args.command == "study":
