@@ -22,6 +22,10 @@ The pipeline follows the data, one module per stage:
 * :mod:`~fuzzy_acs_jax.navigate` - ``navigate(map, start, goal)`` = plan -> refine -> follow ->
   :class:`NavigateResult` (the verdict: reached, collided, time, clearance, length driven)
 """
+import time as _time
+
+_IMPORT_START = _time.perf_counter()  # the CLI's "import_s" starts here
+
 from .colony import ColonyResult, run_colony, solve
 from .following import FollowResult, follow
 from .kinematics import DiffDrive
@@ -36,10 +40,14 @@ from .controller import PursuitConfig, PursuitParams
 from .sweep import sweep
 from .study import load_results, run_study
 from .study_spec import Query, StudySpec, load_spec
+from .compile_cache import enable_compile_cache  # opt-in: importing it turns nothing on
 
 __version__ = "0.1.0"
 
 __all__ = ["ColonyConfig", "ColonyResult", "DiffDrive", "FollowResult", "NavigateResult", "OccupancyMap", "Params",
            "PlanResult", "Problem", "PursuitConfig", "PursuitParams", "build_problem", "builtin_map", "follow",
            "get_preset", "load_map", "load_scen", "navigate", "optimal_path", "plan", "plan_problem", "run_colony",
-           "solve", "sweep", "Query", "StudySpec", "load_spec", "run_study", "load_results"]
+           "solve", "sweep", "Query", "StudySpec", "load_spec", "run_study", "load_results",
+           "enable_compile_cache"]
+
+_IMPORT_END = _time.perf_counter()

@@ -39,7 +39,6 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 import numpy as np
-import optax
 
 from .geometry import EXACT_SCALE, check_contact, segments_feasible
 
@@ -342,6 +341,8 @@ def _optimise(pts, n_real, clearance, weights, lr, steps: int):
         pen = (jnp.sum(jnp.where(idx < n_real, tau * jax.nn.softplus((margin - c_pts) / tau), 0.0))
                + jnp.sum(jnp.where(seg_real, tau * jax.nn.softplus((margin - c_mid) / tau), 0.0)))
         return length + w_smooth * smooth + w_clear * 0.5 * ds * pen
+
+    import optax  # here, not at import: ~60 ms that only the continuous pass needs
 
     opt = optax.adam(lr)
 
