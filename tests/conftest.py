@@ -12,6 +12,10 @@ os.environ.setdefault("XLA_FLAGS", f"--xla_force_host_platform_device_count=1 {T
 # JAX's persistent compilation cache, in a folder shared by this run's workers (xdist's run id)
 # and fresh for every run, serves the repeats with the executables XLA compiled (the same bits).
 # FUZZY_ACS_TEST_CACHE=off turns it off.
+# The CLI's own cache (fuzzy_acs_jax.compile_cache) uses that folder too; with the test cache off,
+# main() in-process must not write the user's ~/.cache either.
+if os.environ.get("FUZZY_ACS_TEST_CACHE") == "off":
+    os.environ.setdefault("FUZZY_ACS_COMPILE_CACHE", "off")
 if os.environ.get("FUZZY_ACS_TEST_CACHE") != "off":
     import tempfile
 

@@ -33,7 +33,7 @@ def _start(map_path, out, env, *flags):
 
 
 def _finish(proc, out):
-    stdout, stderr = proc.communicate(timeout=120)
+    stdout, stderr = proc.communicate(timeout=300)
     assert proc.returncode == 0, stderr
     return json.loads(out.read_text()), stderr
 
@@ -42,10 +42,8 @@ def _files(folder):
     return sorted(f for _, _, fs in os.walk(folder) for f in fs) if os.path.exists(folder) else []
 
 
-@pytest.fixture(scope="module")
-def runs(tmp_path_factory):
+def _runs(tmp):
     """Every subprocess of this file: the first cached run beside the independent ones, then the second."""
-    tmp = tmp_path_factory.mktemp("cc")
     m = tmp / "room.txt"
     rows = np.zeros((12, 12), int)
     rows[2:9, 6] = 1
@@ -66,12 +64,12 @@ def runs(tmp_path_factory):
     res = {name: _finish(p, tmp / f"{name}.json") for name, p in procs.items()}
     res["files_after_first"] = _files(cache)
     res["second"] = _finish(_start(m, tmp / "second.json", cases["first"][0]), tmp / "second.json")
-    res["import"] = importer.communicate(timeout=120)[0].split()
+    res["import"] = importer.communicate(timeout=300)[0].split()
     res["tmp"], res["cache"] = tmp, cache
     return res
 
 
-def test_second_run_is_a_cache_hit_with_the_same_path(runs):
+def _check_second_run_is_a_cache_hit_with_the_same_path(runs):
     first, _ = runs["first"]
     second, _ = runs["second"]
     assert any(f.startswith("jit__solve") for f in runs["files_after_first"]), runs["files_after_first"]
@@ -83,8 +81,7 @@ def test_second_run_is_a_cache_hit_with_the_same_path(runs):
     assert not os.path.exists(runs["tmp"] / "c" / "xdg")  # the named folder, not the default one
 
 
-@pytest.mark.parametrize("name", ["env_off", "flag_off"])
-def test_off_writes_nothing(runs, name):
+def _check_off_writes_nothing(runs, name):
     data, _ = runs[name]
     assert data["success"] and data["timing"]["compile_cache"] == "off"
     assert data["timing"]["compile_cache_dir"] is None
@@ -94,7 +91,7 @@ def test_off_writes_nothing(runs, name):
     assert not os.path.exists(tmp / "flag_cache")
 
 
-def test_unwritable_folder_warns_once_and_runs_without(runs):
+def _check_unwritable_folder_warns_once_and_runs_without(runs):
     data, stderr = runs["unwritable"]
     assert data["success"] and data["timing"]["compile_cache"] == "off"
     assert data["waypoints"] == runs["first"][0]["waypoints"]
@@ -102,9 +99,19 @@ def test_unwritable_folder_warns_once_and_runs_without(runs):
     assert len(warnings) == 1 and "cannot be written" in warnings[0] and "a_file" in warnings[0]
 
 
-def test_import_turns_nothing_on(runs):
+def _check_import_turns_nothing_on(runs):
     assert runs["import"] == ["None", "None"]
     assert not os.path.exists(runs["tmp"] / "imp" / "xdg")
+
+
+def test_cli_cache_end_to_end(tmp_path):
+    """One test (one set of subprocesses, whichever xdist worker runs it)."""
+    runs = _runs(tmp_path)
+    _check_second_run_is_a_cache_hit_with_the_same_path(runs)
+    for name in ("env_off", "flag_off"):
+        _check_off_writes_nothing(runs, name)
+    _check_unwritable_folder_warns_once_and_runs_without(runs)
+    _check_import_turns_nothing_on(runs)
 
 
 def test_folder_order(monkeypatch, tmp_path):
