@@ -216,7 +216,8 @@ _COMPILED_MAX = 8
 
 def _signature(*trees):
     leaves, treedef = jax.tree.flatten(trees)
-    return treedef, tuple((tuple(np.shape(x)), str(getattr(x, "dtype", type(x).__name__))) for x in leaves)
+    return treedef, tuple((tuple(np.shape(x)), str(getattr(x, "dtype", type(x).__name__)),
+                           bool(getattr(x, "weak_type", False))) for x in leaves)
 
 
 def _compiled_solver(config: ColonyConfig, g, params, key, timing: dict):
