@@ -110,7 +110,7 @@ def big_case(args) -> dict:
            "success": bool(res.success), "length": float(res.best_length), "peak_rss_mb": peak_rss_mb(),
            "max_steps": config.max_steps, "walk_budget": config.walk_budget, "n_iters": config.n_iters}
     if args.big_batch:
-        jx = jax_rows(prob, pre.params, config, [args.big_batch], repeat_one=1)
+        jx = jax_rows(prob, pre.params, config, [args.big_batch], repeat_one=1, warm_batch=False)
         out["jax"] = {k: v for k, v in jx.items() if k != "lengths"}
         out["jax_lengths"] = jx["lengths"][args.big_batch].tolist()
     if not args.skip_numba:
@@ -120,8 +120,10 @@ def big_case(args) -> dict:
     return out
 
 
-def jax_rows(prob, params, config, batches, repeat_one=3) -> dict:
-    """Warm JAX timings: one colony, and the batched solver at each batch (compile apart)."""
+def jax_rows(prob, params, config, batches, repeat_one=3, warm_batch=True) -> dict:
+    """JAX timings: one colony (warm), and the batched solver at each batch (compile apart; with
+    ``warm_batch=False`` the first call of the compiled batch is the timed one, as on the 512 x 512
+    map where one call takes minutes on 2 cores)."""
     g = prob.graph
     t = time.perf_counter()
     compiled = colony.make_solver(config).lower(g, params, jax.random.key(0)).compile()
@@ -135,8 +137,9 @@ def jax_rows(prob, params, config, batches, repeat_one=3) -> dict:
         t = time.perf_counter()
         comp = colony.make_solver(config, batched=True).lower(g, params, keys).compile()
         c_time = time.perf_counter() - t
-        jax.block_until_ready(comp(g, params, keys))
-        dt, out = timed(lambda: comp(g, params, keys), repeat=2 if b <= 64 else 1)
+        if warm_batch:
+            jax.block_until_ready(comp(g, params, keys))
+        dt, out = timed(lambda: comp(g, params, keys), repeat=2 if b <= 64 and warm_batch else 1)
         res["batch"][b] = {"s": dt, "compile_s": c_time, "moves": float(np.sum(np.asarray(out.moves)))}
         res["lengths"][b] = np.asarray(out.best_length, np.float64)
     return res

@@ -405,23 +405,23 @@ def _colony(nbr, step_len, goal_slot, eta, anchor, off_index, full_slot, extra_c
 
 
 def _batch_parallel(nbr, step_len, goal_slot, eta, anchor, off_index, full_slot, extra_col, stencil, start, goal,
-           alpha, rho, xi, tau0, q0, c1, c2, qd, n_ants, n_iters, max_steps, budget,
-           thesis, backtrack, goal_rule, ls_passes, seeds, lengths, moves, nodes):
+                    alpha, rho, xi, tau0, q0, c1, c2, qd, n_ants, n_iters, max_steps, budget,
+                    thesis, backtrack, goal_rule, ls_passes, seeds, lengths, moves, nodes):
     for b in prange(seeds.shape[0]):
         lengths[b], moves[b] = _colony(nbr, step_len, goal_slot, eta, anchor, off_index, full_slot, extra_col,
-                                      stencil, start, goal, alpha, rho, xi, tau0, q0, c1, c2, qd, n_ants,
-                                      n_iters, max_steps, budget, thesis, backtrack, goal_rule, ls_passes,
-                                      seeds[b], nodes[b])
+                                       stencil, start, goal, alpha, rho, xi, tau0, q0, c1, c2, qd, n_ants,
+                                       n_iters, max_steps, budget, thesis, backtrack, goal_rule, ls_passes,
+                                       seeds[b], nodes[b])
 
 
 def _batch_serial(nbr, step_len, goal_slot, eta, anchor, off_index, full_slot, extra_col, stencil, start, goal,
-           alpha, rho, xi, tau0, q0, c1, c2, qd, n_ants, n_iters, max_steps, budget,
-           thesis, backtrack, goal_rule, ls_passes, seeds, lengths, moves, nodes):
+                  alpha, rho, xi, tau0, q0, c1, c2, qd, n_ants, n_iters, max_steps, budget,
+                  thesis, backtrack, goal_rule, ls_passes, seeds, lengths, moves, nodes):
     for b in range(seeds.shape[0]):
         lengths[b], moves[b] = _colony(nbr, step_len, goal_slot, eta, anchor, off_index, full_slot, extra_col,
-                                      stencil, start, goal, alpha, rho, xi, tau0, q0, c1, c2, qd, n_ants,
-                                      n_iters, max_steps, budget, thesis, backtrack, goal_rule, ls_passes,
-                                      seeds[b], nodes[b])
+                                       stencil, start, goal, alpha, rho, xi, tau0, q0, c1, c2, qd, n_ants,
+                                       n_iters, max_steps, budget, thesis, backtrack, goal_rule, ls_passes,
+                                       seeds[b], nodes[b])
 
 
 _NEIGHBOURS = ((1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1))  # local_search's order
