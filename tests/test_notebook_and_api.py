@@ -15,26 +15,46 @@ NOTEBOOK_NAMES = ("01_plan_and_follow.ipynb", "02_thesis_chapter4.ipynb", "03_st
 _CHECKS = {"01_plan_and_follow.ipynb": "assert p.success and f.reached and not f.collided"}
 
 
-@pytest.mark.parametrize("name", NOTEBOOK_NAMES)
-def test_notebook_executes_in_a_kernel(name, monkeypatch):
+#: run between two notebooks in the one kernel: the next starts from an empty namespace and
+#: matplotlib's default settings (modules stay imported: that is the time saved)
+_RESET = "%reset -f\nimport matplotlib\nmatplotlib.rcdefaults()\ndel matplotlib"
+
+
+def test_notebooks_execute_in_a_kernel(monkeypatch):
     """Each notebook, run top to bottom by a real Jupyter kernel (nbclient), at small settings
     (FUZZY_ACS_NB_SMALL=1); a cell that raises fails the test. The saved notebooks hold the
-    outputs of a run at full settings."""
+    outputs of a run at full settings. The three run in one kernel, one after another, the user
+    namespace and matplotlib's settings reset between them (a notebook cannot lean on another's
+    variables): one kernel start and one import of jax, pandas and matplotlib instead of three."""
     import nbclient
     import nbformat
 
-    path = os.path.join(NOTEBOOKS, name)
-    nb = nbformat.read(path, as_version=4)
-    assert any(c.get("outputs") for c in nb.cells if c.cell_type == "code"), f"{name} is saved without outputs"
-    if name in _CHECKS:
-        nb.cells.append(nbformat.v4.new_code_cell(_CHECKS[name]))
+    cells, names = [], []
+    for name in NOTEBOOK_NAMES:
+        nb = nbformat.read(os.path.join(NOTEBOOKS, name), as_version=4)
+        assert any(c.get("outputs") for c in nb.cells if c.cell_type == "code"), f"{name} is saved without outputs"
+        code = [c for c in nb.cells if c.cell_type == "code"]
+        if name in _CHECKS:
+            code.append(nbformat.v4.new_code_cell(_CHECKS[name]))
+        if cells:
+            cells.append(nbformat.v4.new_code_cell(_RESET))
+            names.append(f"{name}: the reset before it")
+        cells += code
+        names += [f"{name}: code cell {i}" for i in range(len(code))]
+    whole = nbformat.v4.new_notebook(cells=cells, metadata=nb.metadata)
     monkeypatch.setenv("FUZZY_ACS_NB_SMALL", "1")
     monkeypatch.setenv("MPLBACKEND", "Agg")
     monkeypatch.setenv("XLA_FLAGS", TEST_XLA_OPT)  # one device, as a user's kernel; compile level as the suite
     # the kernel is this interpreter's (a kernelspec's "python" resolves on PATH)
     monkeypatch.setenv("PATH", os.path.dirname(sys.executable) + os.pathsep + os.environ.get("PATH", ""))
-    nbclient.NotebookClient(nb, timeout=300, kernel_name="python3",
-                            resources={"metadata": {"path": NOTEBOOKS}}).execute()
+    client = nbclient.NotebookClient(whole, timeout=300, kernel_name="python3",
+                                     resources={"metadata": {"path": NOTEBOOKS}})
+    try:
+        client.execute()
+    except nbclient.exceptions.CellExecutionError as err:
+        bad = [n for n, c in zip(names, whole.cells) if any(o.get("output_type") == "error" for o in c.get("outputs", []))]
+        raise AssertionError(f"failed in {bad[0] if bad else 'a cell'}") from err
+    assert all(c.get("execution_count") for c in whole.cells)  # every cell ran
 
 
 def test_plan_api_and_json(tmp_path):
@@ -89,11 +109,11 @@ def test_plan_with_progress_reports_and_gives_the_same_result(monkeypatch):
     """A long run reports every tenth of its iterations in chunks; the chunks give the same bits."""
     from fuzzy_acs_jax import planner
 
-    whole = fa.plan(preset="default", seed=2, n_iters=20)
+    whole = fa.plan(preset="default", seed=2, n_iters=10)  # the program of the plans above (n_iters=10)
     monkeypatch.setattr(planner, "CHUNKED_WORK", 0)
     said = []
-    chunked = fa.plan(preset="default", seed=2, n_iters=20, progress=said.append)
-    assert [s for s in said if s.startswith("colony iteration")][-1].startswith("colony iteration 20/20")
+    chunked = fa.plan(preset="default", seed=2, n_iters=10, progress=said.append)  # 10 chunks of 1
+    assert [s for s in said if s.startswith("colony iteration")][-1].startswith("colony iteration 10/10")
     for name in ("best_nodes", "best_history", "tau", "n_paths"):
         np.testing.assert_array_equal(getattr(chunked.colony, name), getattr(whole.colony, name), err_msg=name)
     assert set(whole.timing) >= {"load_s", "build_s", "preset_s", "reachability_s", "compile_s", "run_s", "total_s"}
