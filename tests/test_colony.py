@@ -79,7 +79,10 @@ def test_default_preset_finds_a_valid_path(small_problem):
 
 def test_local_search_never_lengthens_a_path(thesis_problem):
     g = thesis_problem.graph
-    cfg = ColonyConfig(n_ants=10, n_iters=3, max_steps=10, local_search="none")
+    # the thesis preset (10 ants, cap 10, no local search) at the golden run's 40 iterations: the
+    # program test_golden_seeded_run compiles; q0 = 0 leaves a path the local search can shorten
+    cfg = presets.get_preset("thesis").config.replace(n_iters=40)
+    assert cfg.local_search == "none"
     res = colony.run_colony(thesis_problem, Params(q0=0.0), cfg, seed=4)
     assert res.success
     ls_cfg = cfg.replace(local_search="drop_move")
@@ -89,6 +92,7 @@ def test_local_search_never_lengthens_a_path(thesis_problem):
     new_len = float(local_search.path_length(g.step_len, new, slots))
     assert_valid_path(thesis_problem, new, new_len)
     assert new_len <= float(res.best_length) + 1e-4
+    assert new_len < float(res.best_length) - 1.0  # on this path it does shorten (372.7 -> 354.8 px)
 
 
 def test_unreachable_goal_colony_reports_failure():
