@@ -111,6 +111,7 @@ class _Walk(NamedTuple):
     done: jax.Array      # bool[A]
     ok: jax.Array        # bool[A] reached the goal
     pheromone: Pheromone
+    u: jax.Array         # f32[T', A, 2] the steps' uniforms (T' = min(walk budget, RNG_CHUNK))
     # dead_end="backtrack" only (None under "stop", so that carry is unchanged):
     depth: jax.Array | None = None  # i32[A] moves in the current path (t counts steps back too)
     cum: jax.Array | None = None    # f32[A, S + 1] path length at each depth (a pop restores it)
@@ -120,9 +121,20 @@ class _Walk(NamedTuple):
 # ----------------------------------------------------------------------------------------------
 # One ant's choice (unbatched; vmapped over the ants)
 # ----------------------------------------------------------------------------------------------
+def _first_max(x, top):
+    """``jnp.argmax(x)`` given ``top = max(x)``: the first index where x equals it.
+
+    A min over indices is a plain vectorised reduction; XLA:CPU's argmax is a variadic (value,
+    index) reduction that does not vectorise and was about half of a batched colony's time.
+    """
+    iota = jnp.arange(x.shape[-1], dtype=jnp.int32)
+    return jnp.min(jnp.where(x == top, iota, x.shape[-1]), axis=-1)
+
+
 def _last_positive(x):
     """Index of the last entry > 0 (0 when none)."""
-    return x.shape[0] - 1 - jnp.argmax(x[::-1] > 0)
+    iota = jnp.arange(x.shape[0], dtype=jnp.int32)
+    return jnp.maximum(jnp.max(jnp.where(x > 0, iota, -1)), 0)
 
 
 def roulette(weights, u, block: int):
@@ -157,16 +169,21 @@ def choose(key, log_w_row, allowed, goal_slot, q0, config: ColonyConfig):
     With ``config.goal_when_visible`` a goal in reach is taken whatever its weight (even eta = 0).
 
     Args:
-      key: this ant's key for this step. log_w_row: f32[K]. allowed: bool[K] feasible and
-        unvisited. goal_slot: i32[] slot of the goal from here, -1 = none. q0: f32[].
+      key: this ant's key for this step (its two uniforms are ``jax.random.uniform(key, (2,))``:
+        q, then the roulette's). log_w_row: f32[K]. allowed: bool[K] feasible and unvisited.
+        goal_slot: i32[] slot of the goal from here, -1 = none. q0: f32[].
     Returns:
       (slot i32[], alive bool[]: some candidate exists).
     """
+    return choose_u(jax.random.uniform(key, (2,)), log_w_row, allowed, goal_slot, q0, config)
+
+
+def choose_u(u, log_w_row, allowed, goal_slot, q0, config: ColonyConfig):
+    """:func:`choose` given the ant's two uniforms ``u`` f32[2] for this step (q, roulette)."""
     lw = jnp.where(allowed, log_w_row, -jnp.inf)
     top = jnp.max(lw)
     alive = top > -jnp.inf                      # eta = 0 moves are -inf: never chosen
-    u = jax.random.uniform(key, (2,))
-    exploit = jnp.argmax(lw).astype(jnp.int32)
+    exploit = _first_max(lw, top)
     k, blk = lw.shape[0], config.roulette_block
     wt = jnp.exp(lw - jnp.where(alive, top, 0.0))  # in (0, 1], 0 where not allowed
     wt = jnp.pad(wt, (0, -k % blk))
@@ -177,6 +194,33 @@ def choose(key, log_w_row, allowed, goal_slot, q0, config: ColonyConfig):
         slot = jnp.where(has_goal, goal_slot, slot)
         alive = alive | has_goal
     return slot, alive
+
+
+#: steps of uniforms drawn at once by a walk (:func:`_step_uniforms`)
+RNG_CHUNK = 32
+
+
+def _step_uniforms(ant_keys, t0, n_steps: int):
+    """f32[T, A, 2]: every ant's two uniforms of steps t0 .. t0 + T - 1, drawn at once.
+
+    The same numbers as ``uniform(fold_in(ant_key, t), (2,))`` drawn inside the step loop (the
+    stream of ant a at step t depends on neither A nor T), but one vectorised draw per chunk of
+    steps: on CPU each threefry call is a rolled loop of 5 rounds, and two such loops per step
+    were most of a small colony's step time.
+    """
+    ts = t0 + jnp.arange(n_steps)
+    draw = lambda k: jax.vmap(lambda t: jax.random.uniform(jax.random.fold_in(k, t), (2,)))(ts)
+    return jnp.swapaxes(jax.vmap(draw)(ant_keys), 0, 1)
+
+
+def _uniforms_now(c, ant_keys, n_steps: int):
+    """(f32[A, 2] the uniforms of step c.t, the buffer to carry): a walk of at most RNG_CHUNK steps
+    draws them all before its loop (``c.u`` holds them); a longer one refills its RNG_CHUNK-step
+    buffer every RNG_CHUNK steps (a real branch: the step counter is never batched)."""
+    if n_steps <= RNG_CHUNK:
+        return c.u[c.t], c.u
+    buf = jax.lax.cond((c.t % RNG_CHUNK == 0) & (c.t > 0), lambda: _step_uniforms(ant_keys, c.t, RNG_CHUNK), lambda: c.u)
+    return buf[c.t % RNG_CHUNK], buf
 
 
 # ----------------------------------------------------------------------------------------------
@@ -217,16 +261,17 @@ def _walk(graph: MoveGraph, params: Params, ph: Pheromone, log_eta, it_key, conf
                  visited=jnp.zeros((a_n, n), bool).at[:, start].set(True),
                  nodes=jnp.full((a_n, s_n + 1), -1, jnp.int32).at[:, 0].set(start),
                  slots=jnp.full((a_n, s_n), -1, jnp.int32), length=jnp.zeros((a_n,), jnp.float32),
-                 done=z, ok=z, pheromone=ph)
+                 done=z, ok=z, pheromone=ph,
+                 u=_step_uniforms(ant_keys, 0, min(config.walk_budget, RNG_CHUNK)))
 
     def body(c: _Walk) -> _Walk:
-        keys = jax.vmap(jax.random.fold_in, in_axes=(0, None))(ant_keys, c.t)
+        u, u_buf = _uniforms_now(c, ant_keys, s_n)
         nbr_rows = graph.nbr[c.cur]                                           # [A, K]
         allowed = (nbr_rows >= 0) & ~jnp.take_along_axis(c.visited, jnp.maximum(nbr_rows, 0), axis=1)
         prev = jnp.where(c.t > 0, c.nodes[:, jnp.maximum(c.t - 1, 0)], -1)
         log_w = c.pheromone.log_w[c.cur] + _turn_penalty(graph, params, config, c.cur, prev, nbr_rows)
-        slot, alive = jax.vmap(choose, in_axes=(0, 0, 0, 0, None, None))(
-            keys, log_w, allowed, graph.goal_slot[c.cur], params.q0, config)
+        slot, alive = jax.vmap(choose_u, in_axes=(0, 0, 0, 0, None, None))(
+            u, log_w, allowed, graph.goal_slot[c.cur], params.q0, config)
         moving = ~c.done & alive
         nxt = jnp.take_along_axis(nbr_rows, slot[:, None], axis=1)[:, 0]
         reached = moving & (nxt == goal)
@@ -237,7 +282,7 @@ def _walk(graph: MoveGraph, params: Params, ph: Pheromone, log_eta, it_key, conf
             nodes=c.nodes.at[ar, c.t + 1].set(jnp.where(moving, nxt, -1)),
             slots=c.slots.at[ar, c.t].set(jnp.where(moving, slot, -1)),
             length=c.length + jnp.where(moving, graph.step_len[c.cur, slot], 0.0),
-            done=c.done | ~alive | reached | (c.t + 1 >= s_n), ok=c.ok | reached, pheromone=ph)
+            done=c.done | ~alive | reached | (c.t + 1 >= s_n), ok=c.ok | reached, pheromone=ph, u=u_buf)
 
     if config.dead_end == "backtrack":
         return _walk_backtrack(graph, params, log_eta, config, init, ant_keys)
@@ -280,15 +325,15 @@ def _walk_backtrack(graph: MoveGraph, params: Params, log_eta, config: ColonyCon
                          n_fwd=jnp.zeros((a_n,), jnp.int32))
 
     def body(c: _Walk) -> _Walk:
-        keys = jax.vmap(jax.random.fold_in, in_axes=(0, None))(ant_keys, c.t)
+        u, u_buf = _uniforms_now(c, ant_keys, budget)
         nbr_rows = graph.nbr[c.cur]                                           # [A, K]
         allowed = (nbr_rows >= 0) & ~jnp.take_along_axis(c.visited, jnp.maximum(nbr_rows, 0), axis=1)
         last = c.depth >= s_n - 1                                             # one move left: the goal only
         allowed = allowed & (~last[:, None] | (nbr_rows == goal))
         prev = jnp.where(c.depth > 0, c.nodes[ar, jnp.maximum(c.depth - 1, 0)], -1)
         log_w = c.pheromone.log_w[c.cur] + _turn_penalty(graph, params, config, c.cur, prev, nbr_rows)
-        slot, alive = jax.vmap(choose, in_axes=(0, 0, 0, 0, None, None))(
-            keys, log_w, allowed, graph.goal_slot[c.cur], params.q0, config)
+        slot, alive = jax.vmap(choose_u, in_axes=(0, 0, 0, 0, None, None))(
+            u, log_w, allowed, graph.goal_slot[c.cur], params.q0, config)
         active = ~c.done
         fwd = active & alive
         stuck = active & ~alive
@@ -309,7 +354,7 @@ def _walk_backtrack(graph: MoveGraph, params: Params, log_eta, config: ColonyCon
             nodes=c.nodes.at[ar, node_at].set(jnp.where(fwd, nxt, -1), mode="drop"),
             slots=c.slots.at[ar, slot_at].set(jnp.where(fwd, slot, -1), mode="drop"),
             length=length,
-            done=c.done | reached | (stuck & (d == 0)) | (c.t + 1 >= budget), ok=c.ok | reached, pheromone=ph,
+            done=c.done | reached | (stuck & (d == 0)) | (c.t + 1 >= budget), ok=c.ok | reached, pheromone=ph, u=u_buf,
             depth=d + fwd.astype(jnp.int32) - back.astype(jnp.int32),
             cum=c.cum.at[ar, jnp.where(fwd, d + 1, s_n + 1)].set(length, mode="drop"),
             n_fwd=c.n_fwd + fwd.astype(jnp.int32))

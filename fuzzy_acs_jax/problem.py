@@ -757,9 +757,16 @@ def _host_moves(inflated: np.ndarray, labels: np.ndarray, spacing: int, radius: 
     return nodes, stencil, nbr, valid, full_slot, extra_col
 
 
+#: K is a multiple of this: the colony's two-level roulette (``ColonyConfig.roulette_block``,
+#: default 16) reads each row in blocks of 16 slots, and a row that is already a whole number of
+#: blocks needs no per-step pad (a copy of every ant's row). Padding slots are never chosen (nbr -1),
+#: so no path, length or choice depends on it.
+SLOT_ALIGN = 16
+
+
 def _compact(full_nbr: np.ndarray, full_ok: np.ndarray):
     """The compact move table: each node's feasible slots packed to the front, in stencil order,
-    padded to K = max(1, the largest row count).
+    padded to K = the largest row count rounded up to a multiple of :data:`SLOT_ALIGN`.
 
     Args:
       full_nbr, full_ok: [n, n_full] from :func:`_moves`.
@@ -768,14 +775,16 @@ def _compact(full_nbr: np.ndarray, full_ok: np.ndarray):
       full_slot: int32 [n, n_full] compact slot of each stencil slot, -1 = infeasible.
     """
     n, n_full = full_ok.shape
-    k_max = max(int(full_ok.sum(1).max()), 1)
-    order = np.argsort(~full_ok, axis=1, kind="stable")[:, :k_max]  # [n, K] stencil slot per compact slot
+    k_real = max(int(full_ok.sum(1).max()), 1)
+    k_max = -(-k_real // SLOT_ALIGN) * SLOT_ALIGN
+    order = np.argsort(~full_ok, axis=1, kind="stable")[:, :k_real]  # stencil slot per compact slot
     valid = np.take_along_axis(full_ok, order, axis=1)
     nbr = np.where(valid, np.take_along_axis(full_nbr, order, axis=1), -1)
     full_slot = -np.ones((n, n_full), dtype=np.int32)
-    rows = np.repeat(np.arange(n)[:, None], k_max, axis=1)
+    rows = np.repeat(np.arange(n)[:, None], k_real, axis=1)
     full_slot[rows[valid], order[valid]] = np.nonzero(valid)[1]
-    return nbr, valid, full_slot
+    pad = ((0, 0), (0, k_max - k_real))
+    return np.pad(nbr, pad, constant_values=-1), np.pad(valid, pad), full_slot
 
 
 def _segment_clearance(xy, nbr, valid, dist, robot_radius: float):

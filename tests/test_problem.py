@@ -1,3 +1,4 @@
+import dataclasses
 import math
 from fractions import Fraction
 
@@ -259,5 +260,10 @@ def test_builtin_move_tables_unchanged(case, start, goal, thesis_problem):
     prob = (thesis_problem if case == "thesis" else
             problem.build_problem(maps.builtin_map(), start, goal, spacing=10, radius=150, robot_radius=10))
     g = jax.device_get(prob.graph)
+    # K is padded to a multiple of problem.SLOT_ALIGN (issue 10); the digest is of the table's
+    # columns that hold a move (a prefix: rows are packed), as recorded before the padding
+    k_real = int(np.any(g.nbr >= 0, axis=0).sum())
+    assert g.n_slots % problem.SLOT_ALIGN == 0 and 0 <= g.n_slots - k_real < problem.SLOT_ALIGN
+    g = dataclasses.replace(g, nbr=g.nbr[:, :k_real])
     got = {k: (int(getattr(g, k)) if k in ("start", "goal") else _digest(getattr(g, k))) for k in GOLDEN[case]}
     assert got == GOLDEN[case]
