@@ -15,46 +15,26 @@ NOTEBOOK_NAMES = ("01_plan_and_follow.ipynb", "02_thesis_chapter4.ipynb", "03_st
 _CHECKS = {"01_plan_and_follow.ipynb": "assert p.success and f.reached and not f.collided"}
 
 
-#: run between two notebooks in the one kernel: the next starts from an empty namespace and
-#: matplotlib's default settings (modules stay imported: that is the time saved)
-_RESET = "%reset -f\nimport matplotlib\nmatplotlib.rcdefaults()\ndel matplotlib"
-
-
-def test_notebooks_execute_in_a_kernel(monkeypatch):
+@pytest.mark.parametrize("name", NOTEBOOK_NAMES)
+def test_notebook_executes_in_a_kernel(name, monkeypatch):
     """Each notebook, run top to bottom by a real Jupyter kernel (nbclient), at small settings
     (FUZZY_ACS_NB_SMALL=1); a cell that raises fails the test. The saved notebooks hold the
-    outputs of a run at full settings. The three run in one kernel, one after another, the user
-    namespace and matplotlib's settings reset between them (a notebook cannot lean on another's
-    variables): one kernel start and one import of jax, pandas and matplotlib instead of three."""
+    outputs of a run at full settings."""
     import nbclient
     import nbformat
 
-    cells, names = [], []
-    for name in NOTEBOOK_NAMES:
-        nb = nbformat.read(os.path.join(NOTEBOOKS, name), as_version=4)
-        assert any(c.get("outputs") for c in nb.cells if c.cell_type == "code"), f"{name} is saved without outputs"
-        code = [c for c in nb.cells if c.cell_type == "code"]
-        if name in _CHECKS:
-            code.append(nbformat.v4.new_code_cell(_CHECKS[name]))
-        if cells:
-            cells.append(nbformat.v4.new_code_cell(_RESET))
-            names.append(f"{name}: the reset before it")
-        cells += code
-        names += [f"{name}: code cell {i}" for i in range(len(code))]
-    whole = nbformat.v4.new_notebook(cells=cells, metadata=nb.metadata)
+    path = os.path.join(NOTEBOOKS, name)
+    nb = nbformat.read(path, as_version=4)
+    assert any(c.get("outputs") for c in nb.cells if c.cell_type == "code"), f"{name} is saved without outputs"
+    if name in _CHECKS:
+        nb.cells.append(nbformat.v4.new_code_cell(_CHECKS[name]))
     monkeypatch.setenv("FUZZY_ACS_NB_SMALL", "1")
     monkeypatch.setenv("MPLBACKEND", "Agg")
     monkeypatch.setenv("XLA_FLAGS", TEST_XLA_OPT)  # one device, as a user's kernel; compile level as the suite
     # the kernel is this interpreter's (a kernelspec's "python" resolves on PATH)
     monkeypatch.setenv("PATH", os.path.dirname(sys.executable) + os.pathsep + os.environ.get("PATH", ""))
-    client = nbclient.NotebookClient(whole, timeout=300, kernel_name="python3",
-                                     resources={"metadata": {"path": NOTEBOOKS}})
-    try:
-        client.execute()
-    except nbclient.exceptions.CellExecutionError as err:
-        bad = [n for n, c in zip(names, whole.cells) if any(o.get("output_type") == "error" for o in c.get("outputs", []))]
-        raise AssertionError(f"failed in {bad[0] if bad else 'a cell'}") from err
-    assert all(c.get("execution_count") for c in whole.cells)  # every cell ran
+    nbclient.NotebookClient(nb, timeout=300, kernel_name="python3",
+                            resources={"metadata": {"path": NOTEBOOKS}}).execute()
 
 
 def test_plan_api_and_json(tmp_path):
