@@ -137,6 +137,18 @@ def _last_positive(x):
     return jnp.maximum(jnp.max(jnp.where(x > 0, iota, -1)), 0)
 
 
+def _cumsum(x):
+    """``jnp.cumsum`` of a short 1-D array as a chain of adds (the same sums in the same order:
+    ``c_i = c_(i-1) + x_i``, so the same bits as XLA's sequential reduce-window for x >= 0), which
+    fuses into one loop instead of XLA:CPU's reduce-window, quadratic in the length."""
+    if x.shape[0] > 64:
+        return jnp.cumsum(x)
+    out = [x[0]]
+    for i in range(1, x.shape[0]):
+        out.append(out[-1] + x[i])
+    return jnp.stack(out)
+
+
 def roulette(weights, u, block: int):
     """Two-level roulette wheel: index i with probability ``weights[i] / sum(weights)``.
 
@@ -152,13 +164,13 @@ def roulette(weights, u, block: int):
     nb = weights.shape[0] // block
     blocks = weights.reshape(nb, block)
     bsum = blocks.sum(axis=1)
-    cum = jnp.cumsum(bsum)
+    cum = _cumsum(bsum)
     target = u * cum[-1]
     b = jnp.sum(cum <= target)
     b = jnp.where(b >= nb, _last_positive(bsum), b)
     before = jnp.where(b > 0, cum[jnp.maximum(b - 1, 0)], 0.0)
     r = jnp.maximum(target - before, 0.0)
-    j = jnp.sum(jnp.cumsum(blocks[b]) <= r)
+    j = jnp.sum(_cumsum(blocks[b]) <= r)
     j = jnp.where(j >= block, _last_positive(blocks[b]), j)
     return (b * block + j).astype(jnp.int32)
 
@@ -197,7 +209,7 @@ def choose_u(u, log_w_row, allowed, goal_slot, q0, config: ColonyConfig):
 
 
 #: steps of uniforms drawn at once by a walk (:func:`_step_uniforms`)
-RNG_CHUNK = 32
+RNG_CHUNK = 256
 
 
 def _step_uniforms(ant_keys, t0, n_steps: int):

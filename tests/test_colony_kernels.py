@@ -1,0 +1,52 @@
+"""The colony's step kernels written for XLA:CPU speed (issue 10) against the plain jnp forms they
+replace: the same numbers, bit for bit, so no result of the colony changed."""
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from fuzzy_acs_jax import colony, presets
+
+
+def test_first_max_and_last_positive_are_argmax_forms():
+    rng = np.random.default_rng(0)
+    x = rng.normal(size=(400, 37)).astype(np.float32)
+    x[::3, 5] = x[::3, 20] = 9.0                       # ties: the first wins
+    x[::7] = -np.inf                                   # nothing allowed: index 0
+    x[1::5, rng.integers(0, 37)] = -np.inf
+    xj = jnp.asarray(x)
+    got = jax.vmap(lambda r: colony._first_max(r, jnp.max(r)))(xj)
+    np.testing.assert_array_equal(np.asarray(got), np.argmax(x, axis=1))
+    pos = np.where(rng.random((400, 37)) < 0.2, rng.random((400, 37)), 0.0).astype(np.float32)
+    want = np.where(pos.any(1), 36 - np.argmax(pos[:, ::-1] > 0, axis=1), 0)
+    np.testing.assert_array_equal(np.asarray(jax.vmap(colony._last_positive)(jnp.asarray(pos))), want)
+
+
+@pytest.mark.parametrize("n", [1, 8, 16, 65])
+def test_cumsum_chain_is_cumsum_bit_for_bit(n):
+    x = jnp.asarray(np.random.default_rng(n).random((200, n)).astype(np.float32) ** 3)
+    got = jax.jit(jax.vmap(colony._cumsum))(x)
+    np.testing.assert_array_equal(np.asarray(got), np.asarray(jax.jit(lambda v: jnp.cumsum(v, axis=1))(x)))
+
+
+def test_step_uniforms_are_the_per_step_draws():
+    keys = jax.vmap(lambda a: jax.random.fold_in(jax.random.key(3), a))(jnp.arange(5))
+    got = colony._step_uniforms(keys, 7, 4)                                  # [T, A, 2]
+    want = np.stack([np.stack([np.asarray(jax.random.uniform(jax.random.fold_in(k, t), (2,))) for k in keys])
+                     for t in range(7, 11)])
+    np.testing.assert_array_equal(np.asarray(got), want)
+
+
+def test_chunked_uniforms_change_nothing(thesis_problem, monkeypatch):
+    """A backtracking walk longer than RNG_CHUNK refills its buffer: the same colony as one draw."""
+    pre = presets.get_preset("default", thesis_problem)
+    cfg = pre.config.replace(n_iters=3, n_ants=4)
+    assert cfg.walk_budget > 2
+    runs = []
+    for chunk in (2, 4096):
+        monkeypatch.setattr(colony, "RNG_CHUNK", chunk)
+        f = jax.jit(lambda g, p, k, c=cfg: colony._solve(g, p, k, c))   # traced anew per chunk
+        runs.append(jax.device_get(f(thesis_problem.graph, pre.params, jax.random.key(1))))
+    for a, b in zip(runs[0], runs[1]):
+        np.testing.assert_array_equal(a, b)
+    assert runs[0].success and runs[0].n_moves >= 3    # walks of 3+ steps: they passed a refill
