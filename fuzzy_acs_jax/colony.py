@@ -261,8 +261,21 @@ def _turn_penalty(graph: MoveGraph, params: Params, config: ColonyConfig, cur, p
     return jnp.where((prev >= 0)[:, None], -scale * abs_turn(dtheta), 0.0)
 
 
-def _walk(graph: MoveGraph, params: Params, ph: Pheromone, log_eta, it_key, config: ColonyConfig):
-    """All ants of one iteration in lockstep, with the local update per step. Returns a _Walk."""
+def _running(c: _Walk, budget: int, batch_axis):
+    """The walk loop's predicate: steps left and an ant not done. Under ``jax.vmap(...,
+    axis_name=batch_axis)`` it asks across the whole batch (one unbatched predicate: the batch runs
+    until its slowest ant is done; a batched one would make the loop select, i.e. copy, the
+    pheromone tables of every colony at every step)."""
+    busy = ~jnp.all(c.done)
+    if batch_axis is not None:
+        busy = jax.lax.psum(busy.astype(jnp.int32), batch_axis) > 0
+    return (c.t < budget) & busy
+
+
+def _walk(graph: MoveGraph, params: Params, ph: Pheromone, log_eta, it_key, config: ColonyConfig,
+          batch_axis=None):
+    """All ants of one iteration in lockstep, with the local update per step. Returns a _Walk.
+    ``batch_axis``: see :func:`step`."""
     n = graph.n_nodes
     a_n, s_n = config.n_ants, config.max_steps
     start, goal = graph.start, graph.goal
@@ -297,14 +310,15 @@ def _walk(graph: MoveGraph, params: Params, ph: Pheromone, log_eta, it_key, conf
             done=c.done | ~alive | reached | (c.t + 1 >= s_n), ok=c.ok | reached, pheromone=ph, u=u_buf)
 
     if config.dead_end == "backtrack":
-        return _walk_backtrack(graph, params, log_eta, config, init, ant_keys)
+        return _walk_backtrack(graph, params, log_eta, config, init, ant_keys, batch_axis)
     if config.early_exit:
-        return jax.lax.while_loop(lambda c: (c.t < s_n) & ~jnp.all(c.done), body, init)
+        return jax.lax.while_loop(lambda c: _running(c, s_n, batch_axis), body, init)
     out, _ = jax.lax.scan(lambda c, _: (body(c), None), init, None, length=s_n)
     return out
 
 
-def _walk_backtrack(graph: MoveGraph, params: Params, log_eta, config: ColonyConfig, init: _Walk, ant_keys):
+def _walk_backtrack(graph: MoveGraph, params: Params, log_eta, config: ColonyConfig, init: _Walk, ant_keys,
+                    batch_axis=None):
     """The walk with ``dead_end="backtrack"``: a randomised depth-first search per ant.
 
     Each step every ant that is not done chooses as in the stop walk (same keys: fold_in of the
@@ -372,7 +386,7 @@ def _walk_backtrack(graph: MoveGraph, params: Params, log_eta, config: ColonyCon
             n_fwd=c.n_fwd + fwd.astype(jnp.int32))
 
     if config.early_exit:
-        return jax.lax.while_loop(lambda c: (c.t < budget) & ~jnp.all(c.done), body, init)
+        return jax.lax.while_loop(lambda c: _running(c, budget, batch_axis), body, init)
     out, _ = jax.lax.scan(lambda c, _: (body(c), None), init, None, length=budget)
     return out
 
@@ -401,8 +415,14 @@ def init(graph: MoveGraph, params: Params, config: ColonyConfig, key) -> ColonyS
         key=key, iteration=jnp.int32(0))
 
 
-def step(graph: MoveGraph, params: Params, state: ColonyState, config: ColonyConfig, path_cost=None):
+def step(graph: MoveGraph, params: Params, state: ColonyState, config: ColonyConfig, path_cost=None,
+         batch_axis=None):
     """One iteration: walk, local search, global update. Returns (ColonyState, IterationMetrics).
+
+    ``batch_axis``: the ``axis_name`` of a ``jax.vmap`` over colonies that this step runs under
+    (:func:`make_solver` with ``batched=True`` passes one), or None. With ``config.early_exit``
+    the walk then ends when every ant of every colony of the batch is done, not after the full
+    ``walk_budget`` steps; the results are the same (a done ant's step changes nothing).
 
     ``path_cost``: optional ``f(nodes i32[A, S + 1], slots i32[A, S], ok bool[A], cost f32[A])
     -> (cost f32[A], aux)`` that replaces the ants' costs after the local search, before the
@@ -419,7 +439,7 @@ def step(graph: MoveGraph, params: Params, state: ColonyState, config: ColonyCon
     # attractiveness in state.log_eta keeps the true lengths: the band weights use them)
     cg = graph if config.cost != "clearance" else dataclasses.replace(
         graph, step_len=attract.edge_cost(graph, params, config))
-    w = _walk(cg, params, state.pheromone, state.log_eta, it_key, config)
+    w = _walk(cg, params, state.pheromone, state.log_eta, it_key, config, batch_axis)
     nodes, slots, length = w.nodes, w.slots, w.length
     if config.local_search != "none":
         nodes = jax.vmap(lambda p, o: ls.local_search(cg, p, o, config, params.w_turn))(nodes, w.ok)
@@ -473,6 +493,9 @@ def _solve(graph: MoveGraph, params: Params, key, config: ColonyConfig) -> Colon
     return result(graph, state, metrics)
 
 
+_BATCH_AXIS = "colonies"
+
+
 def _batched(graph: MoveGraph, params: Params, keys, config: ColonyConfig) -> ColonyResult:
     """``vmap`` of the colony over params leaves f32[B] (or scalars) and keys key[B].
 
@@ -481,16 +504,17 @@ def _batched(graph: MoveGraph, params: Params, keys, config: ColonyConfig) -> Co
     apart by the rank of ``graph.start``).
 
     The iteration counter stays one shared scalar (in_axes None), so the lazy renormalisation
-    stays a real branch; the walk scans (config.early_exit is ignored: see ColonyConfig), i.e.
-    always runs ``config.walk_budget`` steps (``max_steps``, or the backtracking step budget).
+    stays a real branch. With ``config.early_exit`` each iteration's walk is one loop for the
+    batch that ends when its slowest ant is done (the vmap is named, and the loop's predicate is
+    a psum over it: see :func:`step`); without, it scans ``config.walk_budget`` steps.
     """
-    config = config.replace(early_exit=False)
     g_axes = 0 if jnp.ndim(graph.start) == 1 else None
     p_axes = jax.tree.map(lambda x: 0 if jnp.ndim(x) > 0 else None, params)
     s_axes = ColonyState(pheromone=0, log_eta=0, best=0, key=0, iteration=None)
     state = jax.vmap(lambda g, p, k: init(g, p, config, k), in_axes=(g_axes, p_axes, 0),
                      out_axes=s_axes)(graph, params, keys)
-    one = jax.vmap(functools.partial(step, config=config), in_axes=(g_axes, p_axes, s_axes), out_axes=(s_axes, 0))
+    one = jax.vmap(functools.partial(step, config=config, batch_axis=_BATCH_AXIS), in_axes=(g_axes, p_axes, s_axes),
+                   out_axes=(s_axes, 0), axis_name=_BATCH_AXIS)
     state, metrics = jax.lax.scan(lambda s, _: one(graph, params, s), state, None, length=config.n_iters)
     metrics = jax.tree.map(lambda x: jnp.moveaxis(x, 0, 1), metrics)  # [B, I]
     return jax.vmap(result, in_axes=(g_axes, s_axes, 0))(graph, state, metrics)

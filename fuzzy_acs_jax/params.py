@@ -161,9 +161,10 @@ class ColonyConfig:
         is kept in the log domain (see :mod:`fuzzy_acs_jax.updates`), so neither can overflow or
         underflow at any rho and alpha.
       early_exit: end an iteration's walk as soon as every ant is done (a ``while_loop``) instead
-        of always running ``max_steps`` steps (a ``scan``); the same results. Batched solvers
-        (``make_solver(..., batched=True)``, ``sweep``) always scan: under ``vmap`` a while loop
-        with a batched predicate copies the pheromone tables every step.
+        of always running the walk budget (a ``scan``); the same results. Batched solvers
+        (``make_solver(..., batched=True)``, ``sweep``) run one loop for the whole batch, which
+        ends when the batch's slowest ant is done (``colony.step``'s ``batch_axis``: a predicate
+        per colony would make the loop copy every colony's pheromone tables at every step).
       dead_end: what an ant with no unvisited feasible candidate does: ``"stop"`` (the thesis:
         it stops and costs +inf) or ``"backtrack"`` (it steps back to the previous node of its
         path, popping the last waypoint and its length; the dead end stays visited, so it is
@@ -184,8 +185,8 @@ class ColonyConfig:
       walk_steps: the step budget of a backtracking walk (forward moves + steps back); 0 = the
         default ``BACKTRACK_BUDGET x max_steps``. The path depth stays capped at ``max_steps``
         moves (a budget below max_steps caps it too). Not used by ``dead_end="stop"``, whose walk
-        is always ``max_steps`` steps (every step is a move). Batched solvers scan all
-        ``walk_budget`` steps, so keep it modest.
+        is at most ``max_steps`` steps (every step is a move). A batched solver's walk lasts
+        as long as the batch's slowest ant, at most ``walk_budget`` steps.
 
     Limits: n_ants <= 100000, n_iters <= 10**7, max_steps <= 10**6 (a walk never revisits a node,
     so it needs at most n_nodes - 1 moves; ``solve`` checks that bound against the problem),

@@ -50,3 +50,19 @@ def test_chunked_uniforms_change_nothing(thesis_problem, monkeypatch):
     for a, b in zip(runs[0], runs[1]):
         np.testing.assert_array_equal(a, b)
     assert runs[0].success and runs[0].n_moves >= 3    # walks of 3+ steps: they passed a refill
+
+
+def test_batch_wide_early_exit_is_the_full_scan(small_problem):
+    """The batched walk ends with the batch's slowest ant (a psum over the named vmap): the same
+    bits as scanning the whole budget (the backtracking walk; the stop walk's batch is compared
+    with single colonies, whose walk exits early, in test_colony.py)."""
+    keys = jax.vmap(jax.random.key)(jnp.arange(6))
+    for name in ("default",):
+        pre = presets.get_preset(name, small_problem)
+        cfg = pre.config.replace(n_iters=6)
+        params = pre.params.replace(q0=jnp.linspace(0.2, 0.9, 6))      # swept: a batched leaf too
+        a, b = (jax.device_get(colony.make_solver(cfg.replace(early_exit=e), batched=True)(
+            small_problem.graph, params, keys)) for e in (True, False))
+        for x, y in zip(a, b):
+            np.testing.assert_array_equal(x, y)
+        assert a.success.any()
