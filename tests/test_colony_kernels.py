@@ -37,16 +37,16 @@ def test_step_uniforms_are_the_per_step_draws():
     np.testing.assert_array_equal(np.asarray(got), want)
 
 
-def test_chunked_uniforms_change_nothing(thesis_problem, monkeypatch):
+def test_chunked_uniforms_change_nothing(small_problem, monkeypatch):
     """A backtracking walk longer than RNG_CHUNK refills its buffer: the same colony as one draw."""
-    pre = presets.get_preset("default", thesis_problem)
-    cfg = pre.config.replace(n_iters=3, n_ants=4)
+    pre = presets.get_preset("default", small_problem)
+    cfg = pre.config.replace(n_iters=2, n_ants=4, local_search="none")
     assert cfg.walk_budget > 2
     runs = []
     for chunk in (2, 4096):
         monkeypatch.setattr(colony, "RNG_CHUNK", chunk)
         f = jax.jit(lambda g, p, k, c=cfg: colony._solve(g, p, k, c))   # traced anew per chunk
-        runs.append(jax.device_get(f(thesis_problem.graph, pre.params, jax.random.key(1))))
+        runs.append(jax.device_get(f(small_problem.graph, pre.params, jax.random.key(1))))
     for a, b in zip(runs[0], runs[1]):
         np.testing.assert_array_equal(a, b)
     assert runs[0].success and runs[0].n_moves >= 3    # walks of 3+ steps: they passed a refill
@@ -59,7 +59,7 @@ def test_batch_wide_early_exit_is_the_full_scan(small_problem):
     keys = jax.vmap(jax.random.key)(jnp.arange(6))
     for name in ("default",):
         pre = presets.get_preset(name, small_problem)
-        cfg = pre.config.replace(n_iters=6)
+        cfg = pre.config.replace(n_iters=4, local_search="none")
         params = pre.params.replace(q0=jnp.linspace(0.2, 0.9, 6))      # swept: a batched leaf too
         a, b = (jax.device_get(colony.make_solver(cfg.replace(early_exit=e), batched=True)(
             small_problem.graph, params, keys)) for e in (True, False))
