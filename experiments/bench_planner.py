@@ -26,7 +26,7 @@ The "fused op" row measures a simple fused elementwise + reduction JAX program o
 the practical ceiling for per-candidate work. Peak memory is the process's peak RSS; the
 512 x 512 map case runs in its own process so that its peak is its own.
 
-Run: ``python experiments/bench_planner.py`` (about 2 minutes on 2 cores).
+Run: ``python experiments/bench_planner.py`` (about 7 minutes on 2 cores; ``--skip-numba`` without the Numba rows).
 """
 from __future__ import annotations
 
@@ -393,10 +393,10 @@ def main():
         print(f"JAX batch 1024 reaches {batch_useful[1024] / fr:.1%} of the fused-op ceiling "
               f"(useful candidates / s {batch_useful[1024]:.2e} over {fr:.2e} fused elements / s)")
         print()
-    print("What limits the ratio: the batched walk computes every ant's full cap of steps (a done ant "
-          "still costs a masked step; NumPy ants stop at the goal), so useful work is a fraction of nominal; "
-          "per candidate the step is a few gathers (weight row, neighbour row, visited flags) and a two-level "
-          "roulette, which run below the fused-op ceiling because gathers do not vectorise as well.")
+    print("What limits the ratio: a batch's walk runs until its slowest ant is done (a done ant still costs a "
+          "masked step; NumPy and Numba ants stop at the goal), so useful work is a fraction of nominal; per "
+          "candidate the step is a few gathers (weight row, neighbour row, visited flags), an exp and a "
+          "two-level roulette, which run below the fused-op ceiling because gathers do not vectorise as well.")
     print()
     print(f"speedup vs numpy at batch 1024: {batch_rates.get(1024, float('nan')) / np_rate:.1f}x")
     nb_rate = nb["batch_n"] / nb["batch_s"] if nb else float("nan")
