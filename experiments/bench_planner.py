@@ -182,8 +182,16 @@ def numba_rows(prob, params, config, n_serial: int, n_batch: int) -> dict:
             "serial_median": median_len(serial_lengths)}
 
 
+#: lengths are compared rounded to this many px: JAX keeps f32 lengths, Numba and NumPy sum the same
+#: f32 move lengths in f64, so one path reads e.g. 386.62826538 and 386.62827301; unrounded, the
+#: ranks of a sample piled on a few paths split by implementation and the test reports a
+#: "difference" (p = 4e-19 at 1024 colonies) that is only the storage precision
+LENGTH_ROUND_PX = 1e-3
+
+
 def distribution_line(name: str, samples: dict) -> str:
-    """Medians, quartiles and a two-sided Mann-Whitney p-value of each baseline against JAX."""
+    """Medians, quartiles and a two-sided Mann-Whitney p-value of each baseline against JAX, on
+    lengths rounded to LENGTH_ROUND_PX."""
     try:
         from scipy.stats import mannwhitneyu
     except ImportError:  # scipy is in the test extra, not a dependency
@@ -191,13 +199,14 @@ def distribution_line(name: str, samples: dict) -> str:
     ref_name, ref = next(iter(samples.items()))
     parts = []
     for label, x in samples.items():
-        x = np.asarray(x, np.float64)
+        x = np.round(np.asarray(x, np.float64) / LENGTH_ROUND_PX) * LENGTH_ROUND_PX
         ok = x[np.isfinite(x)]
         q = np.percentile(ok, [25, 50, 75]) if ok.size else [np.nan] * 3
         part = f"{label} (n = {x.size}, success {np.mean(np.isfinite(x)):.0%}): median {q[1]:.2f}, IQR {q[0]:.2f}-{q[2]:.2f}"
         if label != ref_name:
             if mannwhitneyu is not None and ok.size and np.isfinite(ref).any():
-                p = mannwhitneyu(ok, np.asarray(ref)[np.isfinite(ref)], alternative="two-sided").pvalue
+                r = np.round(np.asarray(ref, np.float64) / LENGTH_ROUND_PX) * LENGTH_ROUND_PX
+                p = mannwhitneyu(ok, r[np.isfinite(r)], alternative="two-sided").pvalue
                 part += f", Mann-Whitney p = {p:.3g} vs {ref_name}"
             else:
                 part += ", no test (scipy missing)"

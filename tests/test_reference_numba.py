@@ -134,6 +134,8 @@ def test_length_distribution_is_the_jax_colonys(thesis_problem, thesis_batch):
     nb_len = thesis_batch["length"]
 
     def same(a, b):
+        # rounded: JAX keeps f32 lengths, Numba sums in f64, so one path reads two values 1e-5 apart
+        a, b = np.round(np.asarray(a, np.float64), 3), np.round(np.asarray(b, np.float64), 3)
         p = stats.mannwhitneyu(a, b, alternative="two-sided").pvalue
         return p > 0.01 and abs(np.median(a) - np.median(b)) <= 0.02 * np.median(b)
 
