@@ -224,6 +224,38 @@ def wavefront(blocked, goal_xy, contact: str = "forbidden"):
     return d[1:-1, 1:-1]
 
 
+#: maps of at most this many pixels get their wavefront on the host (:func:`_wavefront_host`)
+HOST_RELAX_CELLS = 1 << 14
+
+
+def _wavefront_host(blocked, goal_xy, contact: str = "forbidden") -> np.ndarray:
+    """:func:`wavefront` in NumPy f32, for small maps: the same rolls, the same f32 adds (d + 1,
+    d + f32(sqrt 2)) and mins, so the same bits, without a program to trace and compile for every
+    new map shape (0.5 s each, in every process; issue 10's start-up)."""
+    h, w = blocked.shape
+    free = np.pad(~np.asarray(blocked, bool), 1, constant_values=False)
+    d = np.full((h + 2, w + 2), np.inf, np.float32)
+    d[goal_xy[1] + 1, goal_xy[0] + 1] = 0.0
+    moves = []
+    for dy in (-1, 0, 1):
+        for dx in (-1, 0, 1):
+            if (dy, dx) == (0, 0):
+                continue
+            ok = free & np.roll(free, (dy, dx), axis=(0, 1))
+            if dy != 0 and dx != 0:
+                side_a, side_b = np.roll(free, (dy, 0), axis=(0, 1)), np.roll(free, (0, dx), axis=(0, 1))
+                ok = ok & ((side_a & side_b) if contact == "forbidden" else (side_a | side_b))
+            moves.append((dy, dx, ok, np.float32(1.0 if dy == 0 or dx == 0 else math.sqrt(2.0))))
+    for _ in range(h * w):
+        new = d
+        for dy, dx, ok, cost in moves:
+            new = np.minimum(new, np.where(ok, np.roll(d, (dy, dx), axis=(0, 1)) + cost, np.float32(np.inf)))
+        if not (new < d).any():
+            break
+        d = new
+    return d[1:-1, 1:-1]
+
+
 # ----------------------------------------------------------------------------------------------
 # Validation (one way: fuzzy_acs_jax.validation, raising ProblemError)
 # ----------------------------------------------------------------------------------------------
@@ -843,8 +875,9 @@ def _goal_terms(xy, inflated, goal_xy, nbr, goal_node: int, contact: str = "forb
     """
     gx, gy = goal_xy
     goal_dist = np.hypot(xy[:, 0] - gx, xy[:, 1] - gy)
-    geo = np.asarray(wavefront(jnp.asarray(inflated), jnp.asarray([gx, gy], jnp.int32),
-                               contact=contact))[xy[:, 1], xy[:, 0]]
+    wave = _wavefront_host if inflated.size <= HOST_RELAX_CELLS else (
+        lambda b, g, contact: np.asarray(wavefront(jnp.asarray(b), jnp.asarray(g, jnp.int32), contact=contact)))
+    geo = wave(np.asarray(inflated), (int(gx), int(gy)), contact=contact)[xy[:, 1], xy[:, 0]]
     finite = np.isfinite(geo)
     geo = np.where(finite, geo, 10.0 * (geo[finite].max() if finite.any() else 1.0) + 1.0)
     goal_slot = np.full(len(xy), -1, dtype=np.int32)
@@ -874,9 +907,33 @@ def _cost_to_go(nbr, step_len, goal):
     return d
 
 
+#: tables of at most this many slots (n x K) relax on the host: the same f32 adds and mins as
+#: :func:`_cost_to_go`, so the same bits, without tracing and compiling a program for every new
+#: table shape (0.2 s each, in every process; issue 10's start-up)
+HOST_RELAX_SLOTS = 1 << 20
+
+
+def _cost_to_go_host(nbr, step_len, goal: int) -> np.ndarray:
+    """:func:`_cost_to_go` in NumPy f32 (rounds until nothing changes, at most n)."""
+    valid = nbr >= 0
+    idx = np.maximum(nbr, 0)
+    step = np.asarray(step_len, np.float32)
+    d = np.full(len(nbr), np.inf, np.float32)
+    d[goal] = 0.0
+    for _ in range(len(nbr) + 1):
+        new = np.minimum(d, np.where(valid, step + d[idx], np.float32(np.inf)).min(axis=1))
+        if not (new < d).any():
+            break
+        d = new
+    return d
+
+
 def _graph_cost_to_go(nbr, step_len, goal_node: int) -> np.ndarray:
     """The move graph's exact cost-to-go (``goal_metric="graph"``), unreachable as goal_geo."""
-    d = np.asarray(_cost_to_go(jnp.asarray(nbr, jnp.int32), jnp.asarray(step_len, jnp.float32), goal_node))
+    if nbr.size <= HOST_RELAX_SLOTS:
+        d = _cost_to_go_host(np.asarray(nbr), step_len, int(goal_node))
+    else:
+        d = np.asarray(_cost_to_go(jnp.asarray(nbr, jnp.int32), jnp.asarray(step_len, jnp.float32), goal_node))
     finite = np.isfinite(d)
     return np.where(finite, d, 10.0 * (d[finite].max() if finite.any() else 1.0) + 1.0)
 

@@ -66,3 +66,35 @@ def test_batch_wide_early_exit_is_the_full_scan(small_problem):
         for x, y in zip(a, b):
             np.testing.assert_array_equal(x, y)
         assert a.success.any()
+
+
+def test_host_cost_to_go_is_the_jax_relaxation_bit_for_bit(thesis_problem, small_problem):
+    """problem.build_problem relaxes small tables in NumPy (no program to compile per shape): the
+    same f32 adds and mins as the jitted relaxation, from the goal and from nodes that reach less."""
+    from fuzzy_acs_jax import problem
+
+    for prob in (thesis_problem, small_problem):
+        nbr, sl = np.asarray(prob.graph.nbr), np.asarray(prob.graph.step_len)
+        for goal in (int(prob.graph.goal), 0, prob.n_nodes // 2):
+            want = np.asarray(problem._cost_to_go(jnp.asarray(nbr, jnp.int32), jnp.asarray(sl), goal))
+            np.testing.assert_array_equal(problem._cost_to_go_host(nbr, sl, goal), want)
+            if goal == int(prob.graph.goal):  # what the build stored (unreachable: its large stand-in)
+                ok = np.isfinite(want)
+                np.testing.assert_array_equal(np.asarray(prob.graph.goal_cost)[ok], want[ok])
+
+
+@pytest.mark.parametrize("contact", ["forbidden", "allowed"])
+def test_host_wavefront_is_the_jax_relaxation_bit_for_bit(contact):
+    """Small maps get their wavefront in NumPy (problem.HOST_RELAX_CELLS): the same f32 bits as the
+    jitted one, unreachable pixels (inf) included."""
+    from fuzzy_acs_jax import problem
+
+    rng = np.random.default_rng(7)
+    for h, w in ((23, 41), (50, 17)):
+        occ = rng.random((h, w)) < 0.3
+        free = np.argwhere(~occ)
+        gy, gx = free[rng.integers(len(free))]
+        want = np.asarray(problem.wavefront(jnp.asarray(occ), jnp.asarray([gx, gy], jnp.int32), contact=contact))
+        got = problem._wavefront_host(occ, (int(gx), int(gy)), contact)
+        assert np.isinf(want).any() and np.isfinite(want).sum() > 100
+        np.testing.assert_array_equal(got, want)
