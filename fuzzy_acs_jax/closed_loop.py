@@ -39,7 +39,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from . import attract, colony, local_search as ls
+from . import attract, colony, compile_cache, local_search as ls
 from . import maps as maps_lib
 from .controller import PursuitConfig, PursuitParams
 from .kinematics import DiffDrive
@@ -166,20 +166,7 @@ def _jitted(config, pconfig, batched):
     return jax.jit(many)
 
 
-_COMPILED: dict = {}
-
-
-def _compiled(config, pconfig, args):
-    """The compiled program for these static settings and argument shapes, compiled once per
-    process (so a study of many queries on one graph shape, or many seeds, compiles once and the
-    reported ``compile_s`` of a reuse is ~0)."""
-    leaves, tree = jax.tree.flatten(args)
-    key = (config, pconfig, tree, tuple((np.shape(x), str(getattr(x, "dtype", type(x)))) for x in leaves))
-    if key not in _COMPILED:
-        if len(_COMPILED) >= 16:
-            _COMPILED.pop(next(iter(_COMPILED)))
-        _COMPILED[key] = make_closed_loop_solver(config, pconfig).lower(*args).compile()
-    return _COMPILED[key]
+_COMPILED = compile_cache._COMPILED  # the process's compiled programs (shared with plan())
 
 
 @dataclasses.dataclass(frozen=True)
@@ -226,16 +213,17 @@ def run(problem: Problem, params: Params, config: ColonyConfig, spec: ClosedLoop
     ``info`` (``PlanResult.closed_loop``): ``robot_cost`` [px], ``time_to_goal_s`` and
     ``min_clearance_m`` of the best path's drive inside the colony (None without one),
     ``drivable`` (per iteration), ``robot_steps``, ``loop_steps``, ``robot_steps_per_s``,
-    ``horizon``, ``controller``. ``timing`` gains ``compile_s`` and ``run_s``."""
+    ``horizon``, ``controller``. ``timing`` gains ``compile_s`` (and its parts, as
+    :func:`compile_cache.compiled` gives them) and ``run_s``. The compiled program is kept per
+    process (a study of many queries on one graph shape, or many seeds, compiles once)."""
     loop = spec.loop
     horizon = default_horizon(problem, loop.pursuit, spec.dt) if spec.horizon is None else spec.horizon
     pconfig = loop_config(config.max_steps, horizon, spec.dt, spec.mode, spec.integrator)
     dist = jnp.asarray(maps_lib.distance_field_px(problem.map.occupied, problem.distance), jnp.float32)
     res = jnp.float32(problem.map.resolution_m)
     args = (problem.graph, params, jax.random.key(int(seed)), loop, dist, res)
-    t = time.perf_counter()
-    compiled = _compiled(config, pconfig, args)
-    timing["compile_s"] = time.perf_counter() - t
+    compiled = compile_cache.compiled(("closed_loop", config, pconfig), make_closed_loop_solver(config, pconfig),
+                                      args, timing)
     t = time.perf_counter()
     out, stats, base = jax.block_until_ready(compiled(*args))
     timing["run_s"] = time.perf_counter() - t

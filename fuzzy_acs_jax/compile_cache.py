@@ -21,14 +21,16 @@ the cache.
 """
 from __future__ import annotations
 
+import collections
 import os
 import sys
 import tempfile
 import threading
+import time
 
 __all__ = ["enable_compile_cache", "default_cache_dir", "cache_dir", "disabled_by_env", "ENV", "OFF_VALUES",
            "CacheEvents", "help_text", "persistent_cache_on",
-           "disable_compile_cache", "enabled_dir"]
+           "disable_compile_cache", "enabled_dir", "compiled"]
 
 #: The environment variable: ``off`` turns the CLI's cache off, anything else names the folder.
 ENV = "FUZZY_ACS_COMPILE_CACHE"
@@ -184,3 +186,50 @@ class CacheEvents:
         if requests == 0 or not persistent_cache_on():
             return "off"
         return "hit" if hits == requests else "miss"
+
+
+#: Programs compiled in this process, by (static key, the arguments' structure, shapes, dtypes and
+#: weak types): a second call with the same shapes reuses the executable (no trace, lower or compile).
+_COMPILED: "collections.OrderedDict" = collections.OrderedDict()
+_COMPILED_MAX = 16
+
+
+def _signature(args):
+    import jax
+    import numpy as np
+
+    leaves, treedef = jax.tree.flatten(args)
+    return treedef, tuple((tuple(np.shape(x)), str(getattr(x, "dtype", type(x).__name__)),
+                           bool(getattr(x, "weak_type", False))) for x in leaves)
+
+
+def compiled(static_key, jitted, args: tuple, timing: dict | None = None):
+    """``jitted.trace(*args).lower().compile()``, kept per process by ``static_key`` (the static
+    settings that made ``jitted``) and the arguments' shapes (an executable refuses arguments of
+    another weak type, so those count too; the 16 most recent are kept).
+
+    ``timing`` (optional) gains ``compile_s`` (all of it), ``trace_s``, ``lower_s``, ``xla_s``
+    (XLA's compile, or the persistent cache's load) and ``compile_cache``: ``"hit"`` / ``"miss"``
+    (JAX's persistent cache), ``"off"`` (not in use) or ``"memory"`` (compiled earlier in this process).
+    """
+    t = time.perf_counter()
+    sig = (static_key, _signature(args))
+    exe = _COMPILED.get(sig)
+    if exe is not None:
+        _COMPILED.move_to_end(sig)
+        parts = dict(trace_s=0.0, lower_s=0.0, xla_s=0.0, compile_cache="memory")
+    else:
+        before = CacheEvents.snapshot()
+        traced = jitted.trace(*args)
+        t1 = time.perf_counter()
+        lowered = traced.lower()
+        t2 = time.perf_counter()
+        exe = lowered.compile()
+        parts = dict(trace_s=t1 - t, lower_s=t2 - t1, xla_s=time.perf_counter() - t2,
+                     compile_cache=CacheEvents.verdict(before))
+        _COMPILED[sig] = exe
+        while len(_COMPILED) > _COMPILED_MAX:
+            _COMPILED.popitem(last=False)
+    if timing is not None:
+        timing.update(parts, compile_s=time.perf_counter() - t)
+    return exe

@@ -10,7 +10,6 @@ Everything is validated before anything compiles; an unreachable goal is a resul
 """
 from __future__ import annotations
 
-import collections
 import dataclasses
 import functools
 import math
@@ -26,6 +25,7 @@ from . import maps as maps_lib
 from .io import finite_or_none, provenance, versions, write_json_atomic
 from . import colony
 from .colony import ColonyResult, check_problem_fits, check_seed, make_solver
+from . import compile_cache
 from .compile_cache import CacheEvents
 from .optimum import OptimumResult, fewest_moves, optimal_path
 from .params import ColonyConfig, Params
@@ -208,52 +208,12 @@ class PlanResult:
 CHUNKED_WORK = 5e7
 
 
-#: The colony programs compiled in this process, by (config, the arguments' structure, shapes and
-#: dtypes): a second plan() of the same shapes reuses the executable (no trace, lower or compile).
-_COMPILED: "collections.OrderedDict" = collections.OrderedDict()
-_COMPILED_MAX = 8
-
-
-def _signature(*trees):
-    leaves, treedef = jax.tree.flatten(trees)
-    return treedef, tuple((tuple(np.shape(x)), str(getattr(x, "dtype", type(x).__name__)),
-                           bool(getattr(x, "weak_type", False))) for x in leaves)
-
-
-def _compiled_solver(config: ColonyConfig, g, params, key, timing: dict):
-    """The compiled one-call colony for these shapes; ``timing`` gains ``compile_s`` (all of it),
-    ``trace_s``, ``lower_s``, ``xla_s`` (XLA's compile, or the persistent cache's load) and
-    ``compile_cache``: ``"hit"`` / ``"miss"`` (JAX's persistent cache), ``"off"`` (not in use) or
-    ``"memory"`` (compiled earlier in this process)."""
-    t = time.perf_counter()
-    sig = (config, _signature(g, params, key))
-    compiled = _COMPILED.get(sig)
-    if compiled is not None:
-        _COMPILED.move_to_end(sig)
-        timing.update(trace_s=0.0, lower_s=0.0, xla_s=0.0, compile_cache="memory",
-                      compile_s=time.perf_counter() - t)
-        return compiled
-    before = CacheEvents.snapshot()
-    traced = make_solver(config).trace(g, params, key)
-    t1 = time.perf_counter()
-    lowered = traced.lower()
-    t2 = time.perf_counter()
-    compiled = lowered.compile()
-    t3 = time.perf_counter()
-    timing.update(trace_s=t1 - t, lower_s=t2 - t1, xla_s=t3 - t2, compile_cache=CacheEvents.verdict(before),
-                  compile_s=t3 - t)
-    _COMPILED[sig] = compiled
-    while len(_COMPILED) > _COMPILED_MAX:
-        _COMPILED.popitem(last=False)
-    return compiled
-
-
 def _run_colony(problem: Problem, params: Params, config: ColonyConfig, key, progress, timing: dict):
     """One colony; in chunks of iterations with a report after each when the run is long."""
     g = problem.graph
     work = config.n_iters * config.n_ants * config.max_steps * problem.n_slots
     if progress is None or work < CHUNKED_WORK or config.n_iters < 10:
-        compiled = _compiled_solver(config, g, params, key, timing)
+        compiled = compile_cache.compiled(("colony", config), make_solver(config), (g, params, key), timing)
         t = time.perf_counter()
         out = jax.block_until_ready(compiled(g, params, key))
         timing["run_s"] = time.perf_counter() - t
