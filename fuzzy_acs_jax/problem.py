@@ -206,18 +206,11 @@ def wavefront(blocked, goal_xy, contact: str = "forbidden"):
     h, w = blocked.shape
     free = jnp.pad(~blocked, 1, constant_values=False)
     d0 = jnp.full((h + 2, w + 2), jnp.inf, jnp.float32).at[goal_xy[1] + 1, goal_xy[0] + 1].set(0.0)
-    steps = [(dy, dx) for dy in (-1, 0, 1) for dx in (-1, 0, 1) if (dy, dx) != (0, 0)]
+    moves = _wave_moves(free, contact, jnp)
 
     def body(state):
         d, _, it = state
-        new = d
-        for dy, dx in steps:
-            cost = 1.0 if dy == 0 or dx == 0 else math.sqrt(2.0)
-            ok = free & jnp.roll(free, (dy, dx), axis=(0, 1))
-            if dy != 0 and dx != 0:
-                side_a, side_b = jnp.roll(free, (dy, 0), axis=(0, 1)), jnp.roll(free, (0, dx), axis=(0, 1))
-                ok = ok & ((side_a & side_b) if contact == "forbidden" else (side_a | side_b))
-            new = jnp.minimum(new, jnp.where(ok, jnp.roll(d, (dy, dx), axis=(0, 1)) + cost, jnp.inf))
+        new = _wave_round(d, moves, jnp)
         return new, jnp.any(new < d), it + 1
 
     d, _, _ = jax.lax.while_loop(lambda s: s[1] & (s[2] < h * w), body, (d0, jnp.bool_(True), 0))
@@ -228,28 +221,41 @@ def wavefront(blocked, goal_xy, contact: str = "forbidden"):
 HOST_RELAX_CELLS = 1 << 14
 
 
-def _wavefront_host(blocked, goal_xy, contact: str = "forbidden") -> np.ndarray:
-    """:func:`wavefront` in NumPy f32, for small maps: the same rolls, the same f32 adds (d + 1,
-    d + f32(sqrt 2)) and mins, so the same bits, without a program to trace and compile for every
-    new map shape (0.5 s each, in every process; issue 10's start-up)."""
-    h, w = blocked.shape
-    free = np.pad(~np.asarray(blocked, bool), 1, constant_values=False)
-    d = np.full((h + 2, w + 2), np.inf, np.float32)
-    d[goal_xy[1] + 1, goal_xy[0] + 1] = 0.0
+def _wave_moves(free, contact: str, xp):
+    """The wavefront's 8 moves on the padded free mask: (dy, dx, allowed bool[H + 2, W + 2], f32
+    cost); ``xp`` is jnp (the jitted relaxation) or np (the host one): the same rule and numbers."""
     moves = []
     for dy in (-1, 0, 1):
         for dx in (-1, 0, 1):
             if (dy, dx) == (0, 0):
                 continue
-            ok = free & np.roll(free, (dy, dx), axis=(0, 1))
+            ok = free & xp.roll(free, (dy, dx), axis=(0, 1))
             if dy != 0 and dx != 0:
-                side_a, side_b = np.roll(free, (dy, 0), axis=(0, 1)), np.roll(free, (0, dx), axis=(0, 1))
+                side_a, side_b = xp.roll(free, (dy, 0), axis=(0, 1)), xp.roll(free, (0, dx), axis=(0, 1))
                 ok = ok & ((side_a & side_b) if contact == "forbidden" else (side_a | side_b))
             moves.append((dy, dx, ok, np.float32(1.0 if dy == 0 or dx == 0 else math.sqrt(2.0))))
+    return moves
+
+
+def _wave_round(d, moves, xp):
+    """One min-plus round of the wavefront: every pixel takes its cheapest neighbour + the step."""
+    new = d
+    for dy, dx, ok, cost in moves:
+        new = xp.minimum(new, xp.where(ok, xp.roll(d, (dy, dx), axis=(0, 1)) + cost, np.float32(np.inf)))
+    return new
+
+
+def _wavefront_host(blocked, goal_xy, contact: str = "forbidden") -> np.ndarray:
+    """:func:`wavefront` in NumPy f32, for small maps: the same moves and rounds (:func:`_wave_moves`,
+    :func:`_wave_round`), so the same bits, without a program to trace and compile for every new
+    map shape (0.5 s each, in every process; issue 10's start-up)."""
+    h, w = blocked.shape
+    free = np.pad(~np.asarray(blocked, bool), 1, constant_values=False)
+    d = np.full((h + 2, w + 2), np.inf, np.float32)
+    d[goal_xy[1] + 1, goal_xy[0] + 1] = 0.0
+    moves = _wave_moves(free, contact, np)
     for _ in range(h * w):
-        new = d
-        for dy, dx, ok, cost in moves:
-            new = np.minimum(new, np.where(ok, np.roll(d, (dy, dx), axis=(0, 1)) + cost, np.float32(np.inf)))
+        new = _wave_round(d, moves, np)
         if not (new < d).any():
             break
         d = new
