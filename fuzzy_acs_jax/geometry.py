@@ -70,20 +70,19 @@ def segment_cells(dx: int, dy: int) -> np.ndarray:
     if dx == 0:
         ys = np.arange(min(0, dy), max(0, dy) + 1)
         return np.stack([np.zeros_like(ys), ys], axis=1).astype(np.int32)
-    sx = 1 if dx > 0 else -1
     adx = abs(dx)
     den = 2 * adx
-    out = []
-    for cx in range(adx + 1):
-        x1 = max(0, 2 * cx - 1)          # half-units
-        x2 = min(2 * adx, 2 * cx + 1)
-        n1, n2 = dy * x1, dy * x2         # y = n / den
-        nlo, nhi = min(n1, n2), max(n1, n2)
-        cy_min = -((-(2 * nlo - den)) // (2 * den))   # ceil((2 nlo - den) / (2 den))
-        cy_max = (2 * nhi + den) // (2 * den)          # floor((2 nhi + den) / (2 den))
-        for cy in range(cy_min, cy_max + 1):
-            out.append((sx * cx, cy))
-    return np.asarray(out, dtype=np.int32)
+    cx = np.arange(adx + 1, dtype=np.int64)           # one pixel column at a time, as one array
+    x1 = np.maximum(0, 2 * cx - 1)                     # half-units
+    x2 = np.minimum(2 * adx, 2 * cx + 1)
+    n1, n2 = dy * x1, dy * x2                          # y = n / den
+    nlo, nhi = np.minimum(n1, n2), np.maximum(n1, n2)
+    cy_min = -((-(2 * nlo - den)) // (2 * den))        # ceil((2 nlo - den) / (2 den)); numpy's // floors
+    cy_max = (2 * nhi + den) // (2 * den)              # floor((2 nhi + den) / (2 den))
+    count = cy_max - cy_min + 1                        # rows per column, column by column, rows ascending
+    col = np.repeat(cx, count)
+    row = np.repeat(cy_min - np.cumsum(count) + count, count) + np.arange(int(count.sum()))
+    return np.stack([(1 if dx > 0 else -1) * col, row], axis=1).astype(np.int32)
 
 
 def segment_corners(dx: int, dy: int) -> np.ndarray:
@@ -334,18 +333,22 @@ def _padded_free(inflated: np.ndarray, pad: int) -> np.ndarray:
 
 
 def _feasible_offsets(free_pad: np.ndarray, pad: int, src: np.ndarray, deltas: np.ndarray,
-                      contact: str = "forbidden") -> np.ndarray:
+                      contact: str = "forbidden", mask: np.ndarray | None = None) -> np.ndarray:
     """bool [n_src, n_delta]: for each source pixel and pixel offset, the collision rule.
 
     Args:
       free_pad: :func:`_padded_free` of the inflated map; src: int [n_src, 2] (x, y) pixels;
       deltas: int [n_delta, 2] pixel offsets with |delta| <= pad - 1, so the gather stays on the
-        padded grid; contact: :data:`CONTACTS`.
+        padded grid; contact: :data:`CONTACTS`; mask: bool [n_src, n_delta], only these pairs are
+        tested (the rest read False), or None for all.
     """
     out = np.zeros((len(src), len(deltas)), dtype=bool)
-    sx = src[:, 0] + pad
-    sy = src[:, 1] + pad
     for k, (dx, dy) in enumerate(deltas):
+        rows = slice(None) if mask is None else np.nonzero(mask[:, k])[0]
+        sx = src[rows, 0] + pad
+        sy = src[rows, 1] + pad
+        if mask is not None and len(sx) == 0:
+            continue
         if contact == "forbidden":
             cells = segment_cells(dx, dy)
             ok = free_pad[sy[:, None] + cells[None, :, 1], sx[:, None] + cells[None, :, 0]].all(axis=1)
@@ -355,7 +358,7 @@ def _feasible_offsets(free_pad: np.ndarray, pad: int, src: np.ndarray, deltas: n
             if len(pairs):  # [n_src, m, 2]: the two corner-only pixels, free or not
                 side = free_pad[sy[:, None, None] + pairs[None, :, :, 1], sx[:, None, None] + pairs[None, :, :, 0]]
                 ok &= side.any(axis=2).all(axis=1)
-        out[:, k] = ok
+        out[rows, k] = ok
     return out
 
 

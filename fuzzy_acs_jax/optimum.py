@@ -22,7 +22,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from .problem import MoveGraph, Problem
+from .problem import MoveGraph, Problem, hops_from
 
 __all__ = ["OptimumResult", "shortest_distances", "optimal_path", "fewest_moves"]
 
@@ -99,8 +99,8 @@ def optimal_path(problem: Problem | MoveGraph, cost=None) -> OptimumResult:
 
 
 def fewest_moves(problem: Problem | MoveGraph) -> int | None:
-    """The smallest number of moves from start to goal (unit costs), or None when unreachable."""
+    """The smallest number of moves from start to goal (unit costs), or None when unreachable
+    (:func:`problem.hops_from`, a breadth-first search on the host: no program to compile)."""
     graph = problem.graph if isinstance(problem, Problem) else problem
-    hops, _, _ = _relax(graph, jnp.ones_like(graph.step_len))
-    h = float(hops[int(graph.goal)])
-    return int(h) if math.isfinite(h) else None
+    h = int(hops_from(np.asarray(graph.nbr), int(graph.start))[int(graph.goal)])
+    return h if h >= 0 else None

@@ -217,10 +217,6 @@ def wavefront(blocked, goal_xy, contact: str = "forbidden"):
     return d[1:-1, 1:-1]
 
 
-#: maps of at most this many pixels get their wavefront on the host (:func:`_wavefront_host`)
-HOST_RELAX_CELLS = 1 << 14
-
-
 def _wave_moves(free, contact: str, xp):
     """The wavefront's 8 moves on the padded free mask: (dy, dx, allowed bool[H + 2, W + 2], f32
     cost); ``xp`` is jnp (the jitted relaxation) or np (the host one): the same rule and numbers."""
@@ -246,20 +242,57 @@ def _wave_round(d, moves, xp):
 
 
 def _wavefront_host(blocked, goal_xy, contact: str = "forbidden") -> np.ndarray:
-    """:func:`wavefront` in NumPy f32, for small maps: the same moves and rounds (:func:`_wave_moves`,
-    :func:`_wave_round`), so the same bits, without a program to trace and compile for every new
-    map shape (0.5 s each, in every process; issue 10's start-up)."""
+    """:func:`wavefront` in NumPy f32 with the same bits, by a frontier (label-correcting) search:
+    each round only the pixels whose distance fell in the last one push ``d + step`` to their
+    neighbours (the moves of :func:`_wave_moves`), until none falls.
+
+    Why the same bits: both compute, for every pixel, the minimum over grid paths from the goal of
+    the path's f32 sum taken step by step from the goal (the relaxation after k rounds holds that
+    minimum over paths of at most k steps, because ``fl(x + c)`` is monotone in x; a
+    label-correcting search ends with ``d(p) <= fl(d(q) + c)`` on every move, which by induction
+    along any path gives ``d <=`` that minimum, and every label is some path's sum). The work is
+    the moves out of changed pixels, not rounds x the whole grid: the built-in map's 104 K pixels
+    take ~0.05 s here against 0.13 s for the jitted relaxation plus its compile (issue 10's
+    start-up); tested equal to :func:`wavefront` on random maps, mazes and both contacts."""
     h, w = blocked.shape
     free = np.pad(~np.asarray(blocked, bool), 1, constant_values=False)
-    d = np.full((h + 2, w + 2), np.inf, np.float32)
-    d[goal_xy[1] + 1, goal_xy[0] + 1] = 0.0
-    moves = _wave_moves(free, contact, np)
-    for _ in range(h * w):
-        new = _wave_round(d, moves, np)
-        if not (new < d).any():
-            break
-        d = new
-    return d[1:-1, 1:-1]
+    width = w + 2
+    d = np.full(free.size, np.inf, np.float32)
+    goal = (int(goal_xy[1]) + 1) * width + int(goal_xy[0]) + 1
+    d[goal] = 0.0
+    # a pixel p pulls from q = p - (dy, dx) where ``ok[p]`` (np.roll in :func:`_wave_round`); pushed
+    # from q it reaches q + (dy, dx). The blocked border keeps every push on the grid.
+    pushes = [(dy * width + dx, ok.ravel(), cost) for dy, dx, ok, cost in _wave_moves(free, contact, np)]
+    active = np.array([goal], dtype=np.int64)
+    while active.size:
+        targets, values = [], []
+        for off, ok, cost in pushes:
+            t = active + off
+            keep = ok[t]
+            targets.append(t[keep])
+            values.append(d[active[keep]] + cost)
+        t, v = np.concatenate(targets), np.concatenate(values)
+        before = d[t]
+        np.minimum.at(d, t, v)
+        active = np.unique(t[d[t] < before])
+    return d.reshape(free.shape)[1:-1, 1:-1]
+
+
+def hops_from(nbr: np.ndarray, source: int) -> np.ndarray:
+    """int64 [n]: the fewest moves of the compact table ``nbr`` ([n, K], -1 = padding) from node
+    ``source`` to every node (-1 = unreachable); a breadth-first search on the host, one frontier
+    at a time."""
+    nbr = np.asarray(nbr)
+    hops = np.full(len(nbr), -1, dtype=np.int64)
+    hops[source] = 0
+    frontier, depth = np.array([source], dtype=np.int64), 0
+    while frontier.size:
+        depth += 1
+        nxt = nbr[frontier].ravel()
+        nxt = np.unique(nxt[nxt >= 0])
+        frontier = nxt[hops[nxt] < 0]
+        hops[frontier] = depth
+    return hops
 
 
 # ----------------------------------------------------------------------------------------------
@@ -422,8 +455,22 @@ def _lattice_moves(nodes: _Nodes, stencil: _Stencil, free_pad: np.ndarray, pad: 
     (translation invariance of the collision rule), before any masking (moves into the start and
     out of the goal included: the collision rule is symmetric)."""
     n_lat, offsets, in_reach = nodes.n_lat, stencil.offsets, stencil.in_reach
-    tgt = _stencil_targets(nodes._replace(anchor=nodes.anchor[:n_lat]), offsets[in_reach])
-    return _feasible_offsets(free_pad, pad, nodes.xy[:n_lat], offsets[in_reach] * spacing, contact) & (tgt >= 0)
+    offs = offsets[in_reach]                                                  # [m, 2] lattice units
+    tgt = _stencil_targets(nodes._replace(anchor=nodes.anchor[:n_lat]), offs)  # [n_lat, m]
+    # Only moves to a free lattice point are tested, and of each pair of opposite offsets only the
+    # first: the rule is symmetric (the segment a -> a + d touches the pixels a + d -> a does), so
+    # the move a -> a - d is the move (a - d) -> a read off the other column (half the gathers of
+    # the build's slowest part; the same table, tested against testing every pair).
+    column = {tuple(o): k for k, o in enumerate(offs.tolist())}
+    opposite = np.array([column[(-o[0], -o[1])] for o in offs.tolist()])
+    first = np.arange(len(offs)) < opposite
+    ok = np.zeros(tgt.shape, dtype=bool)
+    ok[:, first] = _feasible_offsets(free_pad, pad, nodes.xy[:n_lat], offs[first] * spacing, contact,
+                                     mask=tgt[:, first] >= 0)
+    back = np.nonzero(~first)[0]
+    t = tgt[:, back]
+    ok[:, back] = np.where(t >= 0, ok[np.maximum(t, 0), opposite[back][None, :]], False)
+    return ok
 
 
 def _pad_for(radius: float, spacing: int) -> int:
@@ -869,21 +916,19 @@ def _move_terms(xy, nbr, valid, dist, robot_radius: float, n_rays: int):
     return step_len, sector, clearance
 
 
-def _goal_terms(xy, inflated, goal_xy, nbr, goal_node: int, contact: str = "forbidden"):
+def _goal_terms(xy, wave, goal_xy, nbr, goal_node: int):
     """Per node: straight-line and wavefront distance to the goal, and the compact goal slot.
 
     Args:
-      xy: int [n, 2]; inflated: bool [H, W]; goal_xy: (x, y); nbr: [n, K]; contact: the
-        wavefront's diagonal rule (:func:`wavefront`).
+      xy: int [n, 2]; wave: f32 [H, W] the goal's wavefront (:func:`wavefront`); goal_xy: (x, y);
+        nbr: [n, K].
     Returns:
       goal_dist f64 [n]; goal_geo f32 [n] (unreachable: 10 x the largest finite value + 1);
       goal_slot int32 [n] (-1 = none).
     """
     gx, gy = goal_xy
     goal_dist = np.hypot(xy[:, 0] - gx, xy[:, 1] - gy)
-    wave = _wavefront_host if inflated.size <= HOST_RELAX_CELLS else (
-        lambda b, g, contact: np.asarray(wavefront(jnp.asarray(b), jnp.asarray(g, jnp.int32), contact=contact)))
-    geo = wave(np.asarray(inflated), (int(gx), int(gy)), contact=contact)[xy[:, 1], xy[:, 0]]
+    geo = wave[xy[:, 1], xy[:, 0]]
     finite = np.isfinite(geo)
     geo = np.where(finite, geo, 10.0 * (geo[finite].max() if finite.any() else 1.0) + 1.0)
     goal_slot = np.full(len(xy), -1, dtype=np.int32)
@@ -945,22 +990,21 @@ def _graph_cost_to_go(nbr, step_len, goal_node: int) -> np.ndarray:
 
 
 def _reaches(nbr: np.ndarray, a: int, b: int) -> bool:
-    """Whether moves of the compact table ``nbr`` lead from node ``a`` to node ``b`` (host BFS)."""
-    from scipy.sparse import csr_matrix
-    from scipy.sparse.csgraph import breadth_first_order
-
-    n = len(nbr)
-    rows, cols = np.nonzero(nbr >= 0)
-    order = breadth_first_order(csr_matrix((np.ones(len(rows)), (rows, nbr[rows, cols])), shape=(n, n)), a,
-                                directed=True, return_predecessors=False)
-    return bool(np.isin(b, order))
+    """Whether moves of the compact table ``nbr`` lead from node ``a`` to node ``b`` (:func:`hops_from`)."""
+    return bool(hops_from(nbr, a)[b] >= 0)
 
 
 def _rays(occupied, xy, n_rays: int, ray_range: float) -> jax.Array:
     """f32 [n, n_rays]: obstacle distance per direction from every node, on the *uninflated* map."""
     rpad = int(math.ceil(ray_range)) + 2
     blocked_pad = ~_padded_free(occupied, rpad)
-    return _cast_rays(jnp.asarray(blocked_pad), rpad, jnp.asarray(xy), n_rays=n_rays, ray_range=float(ray_range))
+    return _cast_rays(_device(blocked_pad, bool), rpad, _device(xy, np.int32), n_rays=n_rays, ray_range=float(ray_range))
+
+
+def _device(a, dtype) -> jax.Array:
+    """``a`` as a device array of ``dtype``, converted on the host (``jnp.asarray`` would compile a
+    staging or conversion program for every new shape: ~10 ms each in every process)."""
+    return jax.device_put(np.asarray(a, dtype))
 
 
 def build_problem(
@@ -1029,17 +1073,22 @@ def build_problem(
         raise ProblemError(f"start and goal are the same point {start_xy}")
 
     node_set = nodes
-    labels = free_components(inflated)
+    wave = _wavefront_host(inflated, goal_xy, contact=contact)
+    # the free-space components only where the node set needs them (scipy.ndimage's import alone
+    # is 0.2-0.3 s of a CLI command); the start and goal are apart exactly when the wavefront does
+    # not reach the start: its steps join 4-connected pixels (a diagonal step needs a free side
+    # pixel under both contacts), and every 4-connected step is one of them
+    labels = free_components(inflated) if node_set != "lattice" else None
     nodes, stencil, nbr, valid, full_slot, extra_col = _host_moves(inflated, labels, spacing, radius, contact, node_set,
                                                                    start_xy, goal_xy)
     step_len, sector, clearance = _move_terms(nodes.xy, nbr, valid, dist, robot_radius, n_rays)
-    goal_dist, goal_geo, goal_slot = _goal_terms(nodes.xy, inflated, goal_xy, nbr, nodes.goal, contact)
+    goal_dist, goal_geo, goal_slot = _goal_terms(nodes.xy, wave, goal_xy, nbr, nodes.goal)
     goal_cost = _graph_cost_to_go(nbr, step_len, nodes.goal)
     rays = _rays(m.occupied, nodes.xy, n_rays, ray_range)
-    separated = labels[start_xy[1], start_xy[0]] != labels[goal_xy[1], goal_xy[0]]
+    separated = not np.isfinite(wave[start_xy[1], start_xy[0]])
     joined = bool(separated or _reaches(nbr, nodes.start, nodes.goal))
 
-    f32, i32 = (lambda a: jnp.asarray(a, jnp.float32)), (lambda a: jnp.asarray(a, jnp.int32))
+    f32, i32 = (lambda a: _device(a, np.float32)), (lambda a: _device(a, np.int32))
     graph = MoveGraph(
         xy=f32(nodes.xy), nbr=i32(nbr), step_len=f32(step_len), clearance=f32(clearance),
         seg_clear=f32(_segment_clearance(nodes.xy, nbr, valid, dist, robot_radius)), sector=i32(sector), rays=f32(rays), goal_dist=f32(goal_dist), goal_geo=f32(goal_geo),

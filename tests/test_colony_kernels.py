@@ -85,16 +85,82 @@ def test_host_cost_to_go_is_the_jax_relaxation_bit_for_bit(thesis_problem, small
 
 @pytest.mark.parametrize("contact", ["forbidden", "allowed"])
 def test_host_wavefront_is_the_jax_relaxation_bit_for_bit(contact):
-    """Small maps get their wavefront in NumPy (problem.HOST_RELAX_CELLS): the same f32 bits as the
-    jitted one, unreachable pixels (inf) included."""
-    from fuzzy_acs_jax import problem
+    """The build's wavefront (a frontier search in NumPy) gives the f32 bits of the jitted
+    whole-grid relaxation, unreachable pixels (inf) included: random maps of several densities, a
+    maze (one long geodesic) and the built-in map."""
+    from fuzzy_acs_jax import maps, problem
 
     rng = np.random.default_rng(7)
-    for h, w in ((23, 41), (50, 17)):
-        occ = rng.random((h, w)) < 0.3
+    grids = [rng.random((h, w)) < p for (h, w), p in (((23, 41), 0.3), ((50, 17), 0.2), ((64, 64), 0.42))]
+    grids += [maps.maze_map(41, 41, 1, seed=3).occupied, maps.builtin_map().occupied]
+    for occ in grids:
         free = np.argwhere(~occ)
         gy, gx = free[rng.integers(len(free))]
         want = np.asarray(problem.wavefront(jnp.asarray(occ), jnp.asarray([gx, gy], jnp.int32), contact=contact))
         got = problem._wavefront_host(occ, (int(gx), int(gy)), contact)
-        assert np.isinf(want).any() and np.isfinite(want).sum() > 100
+        assert np.isfinite(want).sum() > 100
         np.testing.assert_array_equal(got, want)
+
+
+def test_separation_by_the_wavefront_is_the_free_components():
+    """build_problem tells a start apart from the goal by the goal's wavefront not reaching it;
+    that is the 4-connected free components (scipy's label) telling them apart, both contacts."""
+    from fuzzy_acs_jax import problem
+
+    rng = np.random.default_rng(11)
+    seen = set()
+    for _ in range(12):
+        occ = rng.random((30, 30)) < rng.uniform(0.3, 0.55)
+        labels = problem.free_components(occ)
+        free = np.argwhere(~occ)
+        goal = free[rng.integers(len(free))]
+        for contact in ("forbidden", "allowed"):
+            wave = problem._wavefront_host(occ, (int(goal[1]), int(goal[0])), contact)
+            same = labels[free[:, 0], free[:, 1]] == labels[goal[0], goal[1]]
+            np.testing.assert_array_equal(np.isfinite(wave[free[:, 0], free[:, 1]]), same)
+            seen.update(same.tolist())
+    assert seen == {True, False}
+
+
+def test_hops_are_the_unit_cost_relaxation():
+    """problem.hops_from (the host BFS behind fewest_moves and the build's reachability) gives the
+    move counts of the jitted unit-cost relaxation from every start, unreachable nodes included."""
+    from fuzzy_acs_jax import maps, optimum, problem
+
+    rng = np.random.default_rng(3)
+    occ = rng.random((40, 40)) < 0.3
+    free = np.argwhere(~occ)
+    (sy, sx), (gy, gx) = free[rng.choice(len(free), 2, replace=False)]
+    prob = problem.build_problem(maps.from_array(occ), (int(sx), int(sy)), (int(gx), int(gy)), spacing=2,
+                                 radius=5.0, robot_radius=0.0)
+    graph = prob.graph
+    hops, _, _ = optimum._relax(graph, jnp.ones_like(graph.step_len))
+    hops = np.asarray(hops)
+    want = np.where(np.isfinite(hops), hops, -1).astype(np.int64)
+    got = problem.hops_from(np.asarray(graph.nbr), int(graph.start))
+    np.testing.assert_array_equal(got, want)
+    assert (got < 0).any() and got.max() > 3
+    assert optimum.fewest_moves(prob) == (None if got[int(graph.goal)] < 0 else int(got[int(graph.goal)]))
+
+
+@pytest.mark.parametrize("contact", ["forbidden", "allowed"])
+def test_lattice_moves_by_symmetry_test_every_pair(contact):
+    """_lattice_moves tests only moves to free lattice points and one offset of each opposite
+    pair; the table equals testing every source against every offset."""
+    from fuzzy_acs_jax import geometry, problem
+
+    rng = np.random.default_rng(5)
+    for spacing, radius in ((1, 4.0), (2, 9.0), (3, 10.0)):
+        occ = rng.random((41, 37)) < 0.25
+        free = np.argwhere(~occ)
+        (sy, sx), (gy, gx) = free[rng.choice(len(free), 2, replace=False)]
+        nodes = problem._nodes(occ, spacing, (int(sx), int(sy)), (int(gx), int(gy)))
+        stencil = problem._stencil(spacing, radius)
+        pad = problem._pad_for(radius, spacing)
+        free_pad = geometry._padded_free(occ, pad)
+        got = problem._lattice_moves(nodes, stencil, free_pad, pad, spacing, contact)
+        offs = stencil.offsets[stencil.in_reach]
+        tgt = problem._stencil_targets(nodes._replace(anchor=nodes.anchor[:nodes.n_lat]), offs)
+        want = geometry._feasible_offsets(free_pad, pad, nodes.xy[:nodes.n_lat], offs * spacing, contact) & (tgt >= 0)
+        np.testing.assert_array_equal(got, want)
+        assert want.any() and not want.all()
