@@ -87,6 +87,9 @@ class LoopStats(NamedTuple):
     drivable: jax.Array     # f32[] share of ants whose path the robot drove to the goal without a collision
 
 
+compile_cache.register_result_type(LoopStats)  # the closed loop's traced program is kept on disk
+
+
 def loop_config(max_steps: int, horizon: int, dt: float = 0.1, mode: str = "matlab",
                 integrator: str = "exact") -> PursuitConfig:
     """The follower's static config for ant paths of at most ``max_steps`` moves."""

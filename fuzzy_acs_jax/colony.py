@@ -33,7 +33,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from . import attract, local_search as ls, updates
+from . import attract, compile_cache, local_search as ls, updates
 from .turn_cost import abs_turn, path_cost_jnp
 from .params import ColonyConfig, Params
 from .problem import MoveGraph, Problem
@@ -97,6 +97,9 @@ class ColonyResult(NamedTuple):
     arrived: jax.Array
     moves: jax.Array
     tau: jax.Array
+
+
+compile_cache.register_result_type(ColonyResult)  # plan()'s traced program is kept on disk
 
 
 class _Walk(NamedTuple):

@@ -9,6 +9,10 @@ import os
 import subprocess
 import sys
 
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
 import numpy as np
 import pytest
 
@@ -74,6 +78,9 @@ def _check_second_run_is_a_cache_hit_with_the_same_path(runs):
     second, _ = runs["second"]
     assert any(f.startswith("jit__solve") for f in runs["files_after_first"]), runs["files_after_first"]
     assert first["timing"]["compile_cache"] == "miss" and second["timing"]["compile_cache"] == "hit"
+    # the traced program too: stored by the first run, loaded by the second (nothing traced again)
+    assert first["timing"]["traced"] == "miss" and second["timing"]["traced"] == "hit"
+    assert any(f.endswith(".jaxexport") for f in runs["files_after_first"]), runs["files_after_first"]
     assert first["timing"]["compile_cache_dir"] == str(runs["cache"])
     assert second["success"] and second["waypoints"] == first["waypoints"] and second["length"] == first["length"]
     for key in ("import_s", "build_s", "trace_s", "lower_s", "xla_s", "compile_s", "run_s", "total_s", "command_s"):
@@ -83,7 +90,7 @@ def _check_second_run_is_a_cache_hit_with_the_same_path(runs):
 
 def _check_off_writes_nothing(runs, name):
     data, _ = runs[name]
-    assert data["success"] and data["timing"]["compile_cache"] == "off"
+    assert data["success"] and data["timing"]["compile_cache"] == "off" and data["timing"]["traced"] == "off"
     assert data["timing"]["compile_cache_dir"] is None
     assert data["waypoints"] == runs["first"][0]["waypoints"]
     tmp = runs["tmp"]
@@ -140,3 +147,75 @@ def test_help_says_where_and_how_to_turn_it_off(capsys):
         assert compile_cache.cache_dir() in text or "off (" in text
         if args != ["--help"]:
             assert "--no-compile-cache" in text, args
+
+
+class _Out(NamedTuple):
+    total: jax.Array
+    draws: jax.Array
+
+
+compile_cache.register_result_type(_Out)
+
+
+def _program(tree, key):
+    """A small program with what the colony's has: a pytree in (dataclass, floats), a typed key,
+    a NamedTuple out."""
+    return _Out(total=tree["a"].sum() * tree["w"], draws=jax.random.uniform(key, (3,)))
+
+
+def test_traced_program_on_disk_gives_the_same_bits_and_survives_a_broken_file(tmp_path, monkeypatch):
+    jitted = jax.jit(_program)
+    args = ({"a": jnp.arange(6.0).reshape(2, 3), "w": 0.5}, jax.random.key(3))
+    want = jitted(*args)
+    path = str(tmp_path / "traced" / "p.jaxexport")
+    exe, parts = compile_cache._via_traced(path, jitted, args)
+    assert parts["traced"] == "miss" and os.path.exists(path)
+    again, parts = compile_cache._via_traced(path, jitted, args)
+    assert parts["traced"] == "hit"
+    for got in (exe(*args), again(*args)):
+        assert type(got) is _Out
+        for g, w in zip(got, want):
+            np.testing.assert_array_equal(np.asarray(g), np.asarray(w))
+    with open(path, "wb") as f:  # a truncated or foreign file is a miss, written anew
+        f.write(b"not a program")
+    exe, parts = compile_cache._via_traced(path, jitted, args)
+    assert parts["traced"] == "miss"
+    np.testing.assert_array_equal(np.asarray(exe(*args).draws), np.asarray(want.draws))
+    assert compile_cache._load_traced(path) is not None
+    assert not [f for f in os.listdir(tmp_path / "traced") if f.endswith(".tmp")]  # no temp file left
+
+
+def test_traced_path_follows_the_source_and_only_an_enabled_cache(tmp_path, monkeypatch):
+    args = (jnp.zeros(3), 1.0)
+    monkeypatch.setattr(compile_cache, "_enabled", None)
+    assert compile_cache.traced_path(("k", 1), args) is None  # JAX's own cache setting keeps no traced program
+    monkeypatch.setattr(compile_cache, "_enabled", str(tmp_path))
+    monkeypatch.setattr(compile_cache, "persistent_cache_on", lambda: True)
+    one = compile_cache.traced_path(("k", 1), args)
+    assert one.startswith(str(tmp_path / compile_cache.TRACED_SUBDIR))
+    assert compile_cache.traced_path(("k", 1), args) == one
+    assert compile_cache.traced_path(("k", 2), args) != one                      # another static key
+    assert compile_cache.traced_path(("k", 1), (jnp.zeros(4), 1.0)) != one       # another shape
+    assert compile_cache.traced_path(("k", 1), (jnp.zeros(3, jnp.int32), 1.0)) != one  # another dtype
+    assert compile_cache.traced_path(("k", object()), args) is None              # no stable text
+    monkeypatch.setattr(compile_cache, "source_digest", lambda: "edited source")
+    assert compile_cache.traced_path(("k", 1), args) != one                      # an edited package
+
+
+def test_colony_through_the_traced_program_is_the_colony(tmp_path):
+    """plan()'s colony as a traced program (jax.export, flat leaves, the key as key data) gives the
+    bits of the directly compiled one."""
+    from fuzzy_acs_jax import colony, maps, presets, problem
+
+    occ = np.zeros((16, 16), bool)
+    occ[3:12, 8] = True
+    prob = problem.build_problem(maps.from_array(occ), (2, 2), (13, 13), spacing=2, radius=6.0, robot_radius=0.0)
+    pre = presets.get_preset("default", prob)
+    config = pre.config.replace(n_ants=3, n_iters=4)
+    args = (prob.graph, pre.params, jax.random.key(5))
+    want = jax.jit(colony.make_solver(config))(*args)
+    exe, parts = compile_cache._via_traced(str(tmp_path / "c.jaxexport"), colony.make_solver(config), args)
+    got = exe(*args)
+    assert parts["traced"] == "miss" and type(got) is colony.ColonyResult and bool(want.success)
+    for g, w in zip(got, want):
+        np.testing.assert_array_equal(np.asarray(g), np.asarray(w))
