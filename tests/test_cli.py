@@ -251,3 +251,18 @@ def test_follow_figure_marks_the_first_collision(tmp_path):
     assert any("first collision" in lab for lab in fig.axes[0].get_legend_handles_labels()[1])
     res.metrics = {**res.metrics, "collided": False}
     assert _first_collision(res) is None
+
+
+def test_console_script_ends_with_the_commands_status(tmp_path):
+    """``fuzzy-acs`` (cli.run) ends the process at once after the command: the status and what
+    was printed survive (argparse's refusal here; the compile-cache tests run whole plans)."""
+    import subprocess
+    import sys
+
+    proc = subprocess.run([sys.executable, "-m", "fuzzy_acs_jax.cli", "plan", "--no-such-flag"],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2
+    assert "unrecognized arguments: --no-such-flag" in proc.stderr
+    proc = subprocess.run([sys.executable, "-m", "fuzzy_acs_jax.cli", "--help"], capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 0 and "plan" in proc.stdout and proc.stdout.endswith("\n")
