@@ -27,6 +27,7 @@ def run_script(name, args, capsys):
     ("quality.py", ["--small"], "| random 48 x 48, 20 % (spacing 4, radius 32) | default |"),
     ("tune_default.py", ["--seeds", "1", "--small", "--iters", "2"], "| thesis |"),
     ("thesis_ch4.py", ["--small"], "| best of 8 runs (Table 4-2)"),
+    ("bench_cli.py", ["--small"], "plan warm: median"),
 ])
 def test_planner_scripts_run_small(name, args, last, capsys):
     out = run_script(name, args, capsys)
