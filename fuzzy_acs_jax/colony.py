@@ -513,7 +513,10 @@ def _batched(graph: MoveGraph, params: Params, keys, config: ColonyConfig) -> Co
     """
     g_axes = 0 if jnp.ndim(graph.start) == 1 else None
     p_axes = jax.tree.map(lambda x: 0 if jnp.ndim(x) > 0 else None, params)
-    s_axes = ColonyState(pheromone=0, log_eta=0, best=0, key=0, iteration=None)
+    # eta depends on the graph and the params only: one shared table when neither is batched (a
+    # [B, n, K] copy of it was a fifth of a 512 x 512 batch's start, and memory), else per colony
+    shared_eta = g_axes is None and all(a is None for a in jax.tree.leaves(p_axes, is_leaf=lambda x: x is None))
+    s_axes = ColonyState(pheromone=0, log_eta=None if shared_eta else 0, best=0, key=0, iteration=None)
     state = jax.vmap(lambda g, p, k: init(g, p, config, k), in_axes=(g_axes, p_axes, 0),
                      out_axes=s_axes)(graph, params, keys)
     one = jax.vmap(functools.partial(step, config=config, batch_axis=_BATCH_AXIS), in_axes=(g_axes, p_axes, s_axes),

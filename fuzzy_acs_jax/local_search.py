@@ -51,6 +51,16 @@ def _move_len(graph: MoveGraph, a, b):
     return jnp.where(s >= 0, graph.step_len[a, jnp.maximum(s, 0)], jnp.inf)
 
 
+def _positions(lo: int, stop, hi: int, body, carry):
+    """``body(i, carry)`` for the path positions i = lo .. stop - 1, where the positions stop ..
+    hi - 1 (past the path's end, up to the cap) would change nothing: a while loop of the ~m
+    positions a path has instead of a fixed loop of the cap's S (under vmap, the longest path in
+    the batch). The same paths (tested against the fixed loop); a default colony on the built-in
+    map spent 80 % of its time here (issue 10)."""
+    return jax.lax.while_loop(lambda c: c[0] < stop, lambda c: (c[0] + 1, body(c[0], c[1])),
+                              (jnp.int32(lo), carry))[1]
+
+
 def drop_pass(graph: MoveGraph, nodes, costly: bool = False):
     """Greedy shortcut: keep a waypoint only when the kept path cannot jump past it. i32[S + 1].
 
@@ -73,7 +83,7 @@ def drop_pass(graph: MoveGraph, nodes, costly: bool = False):
         return out, k
 
     out0 = jnp.full_like(nodes, -1).at[0].set(nodes[0])
-    out, _ = jax.lax.fori_loop(1, s1, body, (out0, jnp.int32(0)))
+    out, _ = _positions(1, m + 1, s1, body, (out0, jnp.int32(0)))  # past the goal (i > m) nothing is kept
     return out
 
 
@@ -123,7 +133,7 @@ def move_pass(graph: MoveGraph, nodes, w_turn=None):
         better = interior & (new[best] < cur)
         return jnp.where(better, out.at[i].set(q[best]), out)
 
-    return jax.lax.fori_loop(1, s1 - 1, body, nodes)
+    return _positions(1, jnp.minimum(m, s1 - 1), s1 - 1, body, nodes)  # only interior waypoints (i < m) move
 
 
 def local_search(graph: MoveGraph, nodes, ok, config: ColonyConfig, w_turn=None):

@@ -164,3 +164,45 @@ def test_lattice_moves_by_symmetry_test_every_pair(contact):
         want = geometry._feasible_offsets(free_pad, pad, nodes.xy[:nodes.n_lat], offs * spacing, contact) & (tgt >= 0)
         np.testing.assert_array_equal(got, want)
         assert want.any() and not want.all()
+
+
+def test_local_search_stops_at_the_path_end_with_the_same_paths():
+    """drop_pass and move_pass loop to the path's end (m moves), not to the cap S: the same paths
+    as the fixed loops over every position (local_search._positions replaced by the fori_loop it
+    stands for), for the ant paths of a colony on a random map, both passes, length and turn costs."""
+    from fuzzy_acs_jax import local_search as ls, maps, presets, problem
+
+    rm = maps.random_map(40, 40, 0.15, seed=2)
+    prob = problem.build_problem(rm, (1, 1), (38, 37), spacing=2, radius=8.0, robot_radius=0.0)
+    pre = presets.get_preset("acs1997", prob)
+    solve = colony.make_solver(pre.config.replace(n_iters=1, local_search="none", max_steps=30))
+    paths = np.asarray(jax.vmap(lambda k: solve(prob.graph, pre.params, k).best_nodes)(
+        jax.vmap(jax.random.key)(jnp.arange(64))))
+    paths = jnp.asarray(paths[(paths >= 0).sum(1) > 3])
+    assert len(paths) >= 4
+    g = prob.graph
+    # and one path whose last interior waypoint must move (its position is m - 1): on an open map,
+    # (1, 5) -> (3, 5) -> (5, 7) -> (7, 5) becomes ... -> (5, 6) -> (7, 5)
+    open_prob = problem.build_problem(maps.from_array(np.zeros((10, 10), bool)), (1, 5), (7, 5), spacing=1,
+                                      radius=3.0, robot_radius=0.0)
+    xy = np.asarray(open_prob.graph.xy).astype(int).tolist()
+    kink = jnp.asarray([[xy.index(list(p)) for p in ((1, 5), (3, 5), (5, 7), (7, 5))] + [-1] * 3])
+    moved = ls.move_pass(open_prob.graph, kink[0])
+    assert xy[int(moved[2])] == [5, 6], [xy[int(i)] for i in moved if i >= 0]
+    fixed = lambda lo, stop, hi, body, carry: jax.lax.fori_loop(lo, hi, body, carry)
+    for w_turn in (None, jnp.float32(2.0)):
+        def passes(p):  # a new function each time: jit must trace it again (not reuse its cache)
+            return jax.vmap(lambda q: (ls.move_pass(g, ls.drop_pass(g, q), w_turn), ls.move_pass(g, q, w_turn)))(p)
+
+        got = jax.jit(passes)(paths)
+        with pytest.MonkeyPatch.context() as mp:
+            mp.setattr(ls, "_positions", fixed)
+            want = jax.jit(lambda p: passes(p))(paths)
+        for a, b in zip(got, want):
+            np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+            assert not np.array_equal(np.asarray(a), np.asarray(paths))  # the passes did change paths
+        with pytest.MonkeyPatch.context() as mp:
+            mp.setattr(ls, "_positions", fixed)
+            want = jax.jit(lambda p: ls.move_pass(open_prob.graph, p, w_turn))(kink[0])
+        np.testing.assert_array_equal(np.asarray(jax.jit(lambda p: ls.move_pass(open_prob.graph, p, w_turn))(kink[0])),
+                                      np.asarray(want))
