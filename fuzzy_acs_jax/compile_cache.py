@@ -356,7 +356,7 @@ def compiled(static_key, jitted, args: tuple, timing: dict | None = None):
     settings that made ``jitted``) and the arguments' shapes (an executable refuses arguments of
     another weak type, so those count too; the 16 most recent are kept).
 
-    With the persistent cache on, the traced and lowered program is kept on disk too
+    With the cache of :func:`enable_compile_cache` on, the traced and lowered program is kept on disk too
     (``jax.export``, in the cache folder's ``traced/``, keyed by ``static_key``, the arguments'
     shapes and :func:`source_digest`): a later process loads it instead of tracing and lowering
     the colony again (0.6-0.9 s of a CLI command), and the executable XLA compiled from it comes
