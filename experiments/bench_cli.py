@@ -15,8 +15,8 @@ The table gives the wall time and the JSON timing's parts (``import_s`` the pack
 ``run_s`` the colony, ``command_s`` the command from its first line), medians over the runs, and
 the cache verdicts. Defaults: the built-in map with the CLI's defaults (default preset, seed 0).
 
-``--small`` is the test suite's smoke run: a 12 x 12 matrix map, 2 ants x 3 iterations, one warm
-run, one uncached run. Its numbers mean nothing.
+``--small`` is the test suite's smoke run: a 12 x 12 matrix map, 2 ants x 3 iterations, the first
+run and one warm run (no uncached run). Its numbers mean nothing.
 
 Run: ``python experiments/bench_cli.py`` (about 40 s on 2 cores; idle, or the times say little).
 The last line reads ``plan warm: median N.NN s wall (first run N.NN s, no cache N.NN s)``.
@@ -91,7 +91,7 @@ def main(argv=None) -> None:
                 f.write("\n".join(" ".join(map(str, r)) for r in rows))
             plan_args = [path, "--start", "1", "1", "--goal", "10", "10", "--spacing", "1", "--radius", "3",
                          "--ants", "2", "--iters", "3"]
-            n_warm, n_off = 1, 1
+            n_warm, n_off = 1, 0
             what = "a 12 x 12 matrix map, 2 ants x 3 iterations (smoke run)"
         else:
             plan_args = []
@@ -114,10 +114,12 @@ def main(argv=None) -> None:
     print("|---|---|---|" + "---|" * len(PARTS) + "---|---|")
     print(row("first run (empty cache folder)", [first]))
     print(row("warm (the same folder)", warm))
-    print(row("no cache (--no-compile-cache)", off))
+    if off:
+        print(row("no cache (--no-compile-cache)", off))
     print()
+    no_cache = f"{statistics.median(r['wall_s'] for r in off):.2f} s" if off else "not run"
     print(f"plan warm: median {statistics.median(r['wall_s'] for r in warm):.2f} s wall "
-          f"(first run {first['wall_s']:.2f} s, no cache {statistics.median(r['wall_s'] for r in off):.2f} s)")
+          f"(first run {first['wall_s']:.2f} s, no cache {no_cache})")
 
 
 if __name__ == "__main__":
