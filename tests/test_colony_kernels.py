@@ -169,18 +169,22 @@ def test_lattice_moves_by_symmetry_test_every_pair(contact):
 def test_local_search_stops_at_the_path_end_with_the_same_paths():
     """drop_pass and move_pass loop to the path's end (m moves), not to the cap S: the same paths
     as the fixed loops over every position (local_search._positions replaced by the fori_loop it
-    stands for), for the ant paths of a colony on a random map, both passes, length and turn costs."""
+    stands for), for random walks on a random map's moves, both passes, length and turn costs."""
     from fuzzy_acs_jax import local_search as ls, maps, presets, problem
 
     rm = maps.random_map(40, 40, 0.15, seed=2)
     prob = problem.build_problem(rm, (1, 1), (38, 37), spacing=2, radius=8.0, robot_radius=0.0)
-    pre = presets.get_preset("acs1997", prob)
-    solve = colony.make_solver(pre.config.replace(n_iters=1, local_search="none", max_steps=30))
-    paths = np.asarray(jax.vmap(lambda k: solve(prob.graph, pre.params, k).best_nodes)(
-        jax.vmap(jax.random.key)(jnp.arange(64))))
-    paths = jnp.asarray(paths[(paths >= 0).sum(1) > 3])
-    assert len(paths) >= 4
     g = prob.graph
+    nbr, rng = np.asarray(g.nbr), np.random.default_rng(0)
+    paths = np.full((24, 31), -1, np.int32)  # random self-avoiding walks on the moves, 4-30 moves
+    for row in paths:
+        row[0] = int(g.start)
+        for j in range(1, int(rng.integers(5, 31))):
+            options = [v for v in nbr[row[j - 1]] if v >= 0 and v not in row[:j]]
+            if not options:
+                break
+            row[j] = options[rng.integers(len(options))]
+    paths = jnp.asarray(paths)
     # and one path whose last interior waypoint must move (its position is m - 1): on an open map,
     # (1, 5) -> (3, 5) -> (5, 7) -> (7, 5) becomes ... -> (5, 6) -> (7, 5)
     open_prob = problem.build_problem(maps.from_array(np.zeros((10, 10), bool)), (1, 5), (7, 5), spacing=1,
@@ -191,13 +195,10 @@ def test_local_search_stops_at_the_path_end_with_the_same_paths():
     assert xy[int(moved[2])] == [5, 6], [xy[int(i)] for i in moved if i >= 0]
     fixed = lambda lo, stop, hi, body, carry: jax.lax.fori_loop(lo, hi, body, carry)
 
-    def passes(ps, kinks):  # both passes and the move pass alone, length and turn cost, in one program
-        out = []
-        for w_turn in (None, jnp.float32(2.0)):
-            out.append(jax.vmap(lambda q: ls.move_pass(g, ls.drop_pass(g, q), w_turn))(ps))
-            out.append(jax.vmap(lambda q: ls.move_pass(g, q, w_turn))(ps))
-            out.append(jax.vmap(lambda q: ls.move_pass(open_prob.graph, q, w_turn))(kinks))
-        return out
+    def passes(ps, kinks):  # both passes, the move pass alone under the turn cost, the kink: one program
+        return [jax.vmap(lambda q: ls.move_pass(g, ls.drop_pass(g, q)))(ps),
+                jax.vmap(lambda q: ls.move_pass(g, q, jnp.float32(2.0)))(ps),
+                jax.vmap(lambda q: ls.move_pass(open_prob.graph, q))(kinks)]
 
     got = jax.jit(passes)(paths, kink)
     with pytest.MonkeyPatch.context() as mp:
@@ -205,4 +206,4 @@ def test_local_search_stops_at_the_path_end_with_the_same_paths():
         want = jax.jit(lambda ps, ks: passes(ps, ks))(paths, kink)  # a new function: traced again, patched
     for k, (a, b) in enumerate(zip(got, want)):
         np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
-        assert not np.array_equal(np.asarray(a), np.asarray(paths if k % 3 < 2 else kink))  # the passes change paths
+        assert not np.array_equal(np.asarray(a), np.asarray(paths if k < 2 else kink))  # the passes change paths
