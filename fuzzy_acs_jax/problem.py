@@ -252,8 +252,9 @@ def _wavefront_host(blocked, goal_xy, contact: str = "forbidden") -> np.ndarray:
     label-correcting search ends with ``d(p) <= fl(d(q) + c)`` on every move, which by induction
     along any path gives ``d <=`` that minimum, and every label is some path's sum). The work is
     the moves out of changed pixels, not rounds x the whole grid: the built-in map's 104 K pixels
-    take ~0.05 s here against 0.13 s for the jitted relaxation plus its compile (issue 10's
-    start-up); tested equal to :func:`wavefront` on random maps, mazes and both contacts."""
+    take 0.02 s here against 0.25 s for the jitted relaxation (its trace, its load from the cache
+    and 400 whole-grid rounds; issue 10's start-up); tested equal to :func:`wavefront` on random
+    maps and a maze, both contacts (and by hand on the built-in map)."""
     h, w = blocked.shape
     free = np.pad(~np.asarray(blocked, bool), 1, constant_values=False)
     width = w + 2
