@@ -43,6 +43,7 @@ the kernels compiled, at the first call.
 from __future__ import annotations
 
 import math
+import types
 
 import numpy as np
 
@@ -85,8 +86,7 @@ def kernels():
     return _KERNELS
 
 
-_JITTED = ("_splitmix", "_uniform", "_edge_slot", "_move_len", "_local_search", "_choose", "_colony",
-           "_batch_serial")
+_JITTED = ("_splitmix", "_uniform", "_edge_slot", "_move_len", "_local_search", "_choose", "_colony")
 prange = range  # numba.prange once built
 
 
@@ -98,7 +98,11 @@ def _build(numba):
     g["prange"] = numba.prange
     for name in _JITTED:
         g[name] = numba.njit(cache=True)(g[name])
-    g["_batch_parallel"] = numba.njit(cache=True, parallel=True)(g["_batch_parallel"])
+    # _batch twice, under two names (numba's on-disk cache files are named after the function, so
+    # the parallel and the serial build of one function would share them)
+    for name, parallel in (("_batch_parallel", True), ("_batch_serial", False)):
+        code = _batch.__code__.replace(co_name=name, co_qualname=name)
+        g[name] = numba.njit(cache=True, parallel=parallel)(types.FunctionType(code, g, name))
     return g["_colony"], g["_batch_parallel"], g["_batch_serial"]
 
 
@@ -404,20 +408,12 @@ def _colony(nbr, step_len, goal_slot, eta, anchor, off_index, full_slot, extra_c
     return gb_len, moves
 
 
-def _batch_parallel(nbr, step_len, goal_slot, eta, anchor, off_index, full_slot, extra_col, stencil, start, goal,
-                    alpha, rho, xi, tau0, q0, c1, c2, qd, n_ants, n_iters, max_steps, budget,
-                    thesis, backtrack, goal_rule, ls_passes, seeds, lengths, moves, nodes):
+def _batch(nbr, step_len, goal_slot, eta, anchor, off_index, full_slot, extra_col, stencil, start, goal,
+           alpha, rho, xi, tau0, q0, c1, c2, qd, n_ants, n_iters, max_steps, budget,
+           thesis, backtrack, goal_rule, ls_passes, seeds, lengths, moves, nodes):
+    """Colonies seeds[b] into lengths[b], moves[b], nodes[b]; compiled twice by :func:`_build`
+    (``prange`` over the colonies with ``parallel=True``, a plain loop without)."""
     for b in prange(seeds.shape[0]):
-        lengths[b], moves[b] = _colony(nbr, step_len, goal_slot, eta, anchor, off_index, full_slot, extra_col,
-                                       stencil, start, goal, alpha, rho, xi, tau0, q0, c1, c2, qd, n_ants,
-                                       n_iters, max_steps, budget, thesis, backtrack, goal_rule, ls_passes,
-                                       seeds[b], nodes[b])
-
-
-def _batch_serial(nbr, step_len, goal_slot, eta, anchor, off_index, full_slot, extra_col, stencil, start, goal,
-                  alpha, rho, xi, tau0, q0, c1, c2, qd, n_ants, n_iters, max_steps, budget,
-                  thesis, backtrack, goal_rule, ls_passes, seeds, lengths, moves, nodes):
-    for b in range(seeds.shape[0]):
         lengths[b], moves[b] = _colony(nbr, step_len, goal_slot, eta, anchor, off_index, full_slot, extra_col,
                                        stencil, start, goal, alpha, rho, xi, tau0, q0, c1, c2, qd, n_ants,
                                        n_iters, max_steps, budget, thesis, backtrack, goal_rule, ls_passes,
