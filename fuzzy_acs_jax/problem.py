@@ -208,9 +208,11 @@ def wavefront(blocked, goal_xy, contact: str = "forbidden"):
     d0 = jnp.full((h + 2, w + 2), jnp.inf, jnp.float32).at[goal_xy[1] + 1, goal_xy[0] + 1].set(0.0)
     moves = _wave_moves(free, contact, jnp)
 
-    def body(state):
+    def body(state):  # one min-plus round: every pixel takes its cheapest neighbour + the step
         d, _, it = state
-        new = _wave_round(d, moves, jnp)
+        new = d
+        for dy, dx, ok, cost in moves:
+            new = jnp.minimum(new, jnp.where(ok, jnp.roll(d, (dy, dx), axis=(0, 1)) + cost, jnp.inf))
         return new, jnp.any(new < d), it + 1
 
     d, _, _ = jax.lax.while_loop(lambda s: s[1] & (s[2] < h * w), body, (d0, jnp.bool_(True), 0))
@@ -233,14 +235,6 @@ def _wave_moves(free, contact: str, xp):
     return moves
 
 
-def _wave_round(d, moves, xp):
-    """One min-plus round of the wavefront: every pixel takes its cheapest neighbour + the step."""
-    new = d
-    for dy, dx, ok, cost in moves:
-        new = xp.minimum(new, xp.where(ok, xp.roll(d, (dy, dx), axis=(0, 1)) + cost, np.float32(np.inf)))
-    return new
-
-
 def _wavefront_host(blocked, goal_xy, contact: str = "forbidden") -> np.ndarray:
     """:func:`wavefront` in NumPy f32 with the same bits, by a frontier (label-correcting) search:
     each round only the pixels whose distance fell in the last one push ``d + step`` to their
@@ -261,7 +255,7 @@ def _wavefront_host(blocked, goal_xy, contact: str = "forbidden") -> np.ndarray:
     d = np.full(free.size, np.inf, np.float32)
     goal = (int(goal_xy[1]) + 1) * width + int(goal_xy[0]) + 1
     d[goal] = 0.0
-    # a pixel p pulls from q = p - (dy, dx) where ``ok[p]`` (np.roll in :func:`_wave_round`); pushed
+    # a pixel p pulls from q = p - (dy, dx) where ``ok[p]`` (the np.roll of :func:`wavefront`); pushed
     # from q it reaches q + (dy, dx). The blocked border keeps every push on the grid.
     pushes = [(dy * width + dx, ok.ravel(), cost) for dy, dx, ok, cost in _wave_moves(free, contact, np)]
     active = np.array([goal], dtype=np.int64)
