@@ -110,7 +110,7 @@ def big_case(args) -> dict:
            "success": bool(res.success), "length": float(res.best_length), "peak_rss_mb": peak_rss_mb(),
            "max_steps": config.max_steps, "walk_budget": config.walk_budget, "n_iters": config.n_iters}
     if args.big_batch:
-        jx = jax_rows(prob, pre.params, config, [args.big_batch], repeat_one=1, warm_batch=False)
+        jx = jax_rows(prob, pre.params, config, [args.big_batch], repeat_one=1)
         out["jax"] = {k: v for k, v in jx.items() if k != "lengths"}
         out["jax_lengths"] = jx["lengths"][args.big_batch].tolist()
     if not args.skip_numba:
@@ -122,8 +122,9 @@ def big_case(args) -> dict:
 
 def jax_rows(prob, params, config, batches, repeat_one=3, warm_batch=True) -> dict:
     """JAX timings: one colony (warm), and the batched solver at each batch (compile apart; with
-    ``warm_batch=False`` the first call of the compiled batch is the timed one, as on the 512 x 512
-    map where one call takes minutes on 2 cores)."""
+    ``warm_batch=False`` the first call of the compiled batch is the timed one). The 512 x 512 batch
+    is warm too, like the Numba batch beside it: its first call also pays the first touch of ~3 GB of
+    new pheromone and output buffers, which in this VM varied between runs from 70 to 240 ms a colony."""
     g = prob.graph
     t = time.perf_counter()
     compiled = colony.make_solver(config).lower(g, params, jax.random.key(0)).compile()
