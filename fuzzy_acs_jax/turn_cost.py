@@ -218,14 +218,6 @@ def _block_size(n: int, k: int) -> int:
     return max(1, min(n, _BLOCK_ELEMS // max(1, k * k)))
 
 
-def _sweep_block(nbr_b, th_b, theta, c, w_turn):
-    """One block of edge states: the best next move's value and slot. [B, K] each."""
-    j = jnp.maximum(nbr_b, 0)
-    turn = abs_turn(theta[j] - th_b[..., None])  # [B, K, K]
-    cand = w_turn * turn + c[j]                   # inf on j's padding
-    return cand.min(axis=-1), cand.argmin(axis=-1).astype(jnp.int32)
-
-
 @functools.partial(jax.jit, static_argnames="block")
 def _relax_dense(graph: MoveGraph, w_turn, w_moves, *, block: int):
     """Converged D (f32[n, K]) by dense sweeps (n x K x K each, over node blocks) and the sweeps."""
