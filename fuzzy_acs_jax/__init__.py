@@ -26,21 +26,27 @@ import time as _time
 
 _IMPORT_START = _time.perf_counter()  # the CLI's "import_s" starts here
 
-from .colony import ColonyResult, run_colony, solve
-from .following import FollowResult, follow
-from .kinematics import DiffDrive
+from .colony import ColonyConfig, ColonyResult, Params, get_preset, run_colony, solve
+from .exact import optimal_path
+from .graph import Problem, build_problem
 from .maps import OccupancyMap, builtin_map, load_map, load_scen
-from .navigate import NavigateResult, navigate
-from .optimum import optimal_path
-from .params import ColonyConfig, Params
-from .planner import PlanResult, plan, plan_problem
-from .presets import get_preset
-from .problem import Problem, build_problem
-from .controller import PursuitConfig, PursuitParams
-from .sweep import sweep
-from .study import load_results, run_study
-from .study_spec import Query, StudySpec, load_spec
-from .compile_cache import enable_compile_cache  # opt-in: importing it turns nothing on
+from .pipeline import FollowResult, NavigateResult, PlanResult, follow, navigate, plan, plan_problem
+from .pursuit import DiffDrive, PursuitConfig, PursuitParams
+from .study import Query, StudySpec, load_results, load_spec, run_study, sweep
+from .util import compat as _compat
+from .util import enable_compile_cache  # opt-in: importing it turns nothing on
+
+_compat.install()  # the 0.1 module paths (fuzzy_acs_jax.problem, ...) for one release, with a warning
+
+
+def __getattr__(name: str):
+    """``fuzzy_acs_jax.<0.1 module>`` without an import statement (one release, with a warning)."""
+    if name in _compat.MOVED:
+        import importlib
+
+        return importlib.import_module(f"{__name__}.{name}")
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 __version__ = "0.1.0"
 

@@ -5,7 +5,10 @@ import os
 
 import numpy as np
 
+from . import maps as maps_lib
+
 __all__ = ["plot_plan", "draw_map", "draw_pheromone", "plot_follow", "animate_follow", "pose_clearance_m"]
+
 
 _PHEROMONE = (0.0, 0.55, 0.6)  # teal: apart from the paths (red, green), start (blue) and goal (orange)
 
@@ -165,7 +168,6 @@ def pose_clearance_m(result) -> np.ndarray:
     Returns:
       float [1 + steps]: the start pose first.
     """
-    from . import maps as maps_lib
 
     occ = np.asarray(result.map.occupied, bool)
     h, w = occ.shape

@@ -24,7 +24,9 @@ from PIL import Image
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.dirname(HERE))
 
-from fuzzy_acs_jax import maps, optimum, problem  # noqa: E402
+from fuzzy_acs_jax import maps
+from fuzzy_acs_jax.exact import optimum
+from fuzzy_acs_jax.graph import build, geometry
 
 H, W = 275, 379
 THESIS_ROUTE = [(50, 50), (80, 50), (90, 160), (110, 240), (250, 250)]
@@ -69,7 +71,7 @@ def draw() -> np.ndarray:
 
 
 def route_ok(prob, route) -> bool:
-    return all(problem.segment_feasible(prob.inflated, p, q) for p, q in zip(route[:-1], route[1:]))
+    return all(geometry.segment_feasible(prob.inflated, p, q) for p, q in zip(route[:-1], route[1:]))
 
 
 def length(route) -> float:
@@ -79,12 +81,12 @@ def length(route) -> float:
 def main() -> int:
     occ = draw()
     m = maps.from_array(occ, resolution_m=0.02, source="thesis_map")
-    prob = problem.build_problem(m, (50, 50), (250, 250), spacing=10, radius=150, robot_radius=10)
+    prob = build.build_problem(m, (50, 50), (250, 250), spacing=10, radius=150, robot_radius=10)
     checks = {}
     dist = prob.distance
     checks["start clearance >= 10 px"] = float(dist[50, 50]) >= 10
     checks["goal clearance >= 10 px"] = float(dist[250, 250]) >= 10
-    checks["straight line blocked"] = not problem.segment_feasible(occ, (50, 50), (250, 250))
+    checks["straight line blocked"] = not geometry.segment_feasible(occ, (50, 50), (250, 250))
     checks[f"thesis route feasible ({length(THESIS_ROUTE):.4f} px)"] = route_ok(prob, THESIS_ROUTE)
     checks[f"manual route feasible ({length(MANUAL_ROUTE):.4f} px)"] = route_ok(prob, MANUAL_ROUTE)
     opt = optimum.optimal_path(prob)
@@ -93,7 +95,7 @@ def main() -> int:
     # Second corridor: close the west corridor (x in 58..128 for y in 150..275) and plan again.
     occ2 = occ.copy()
     occ2[150:275, 58:128] = True
-    prob2 = problem.build_problem(maps.from_array(occ2), (50, 50), (250, 250), spacing=10, radius=150, robot_radius=10)
+    prob2 = build.build_problem(maps.from_array(occ2), (50, 50), (250, 250), spacing=10, radius=150, robot_radius=10)
     opt2 = optimum.optimal_path(prob2)
     checks[f"second corridor exists (optimum without the west corridor {opt2.length:.1f} px)"] = opt2.success
     for k, v in checks.items():

@@ -34,9 +34,12 @@ settings.register_profile("ci", derandomize=True, deadline=None)
 settings.register_profile("explore", derandomize=False, deadline=None)
 settings.load_profile(os.environ.get("FUZZY_ACS_HYPOTHESIS", "ci"))
 
-from fuzzy_acs_jax import maps, problem
+from fuzzy_acs_jax import maps
+from fuzzy_acs_jax.graph import build
 
-SHARED = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "..", "shared", "maps")
+TESTS = os.path.dirname(os.path.abspath(__file__))
+REPO = os.path.dirname(TESTS)
+SHARED = os.path.join(REPO, "..", "shared", "maps")
 SHARED = os.path.normpath(SHARED)
 
 needs_shared = pytest.mark.skipif(not os.path.isdir(SHARED), reason="../shared/maps not present")
@@ -48,7 +51,7 @@ def shared(*parts):
 
 @pytest.fixture(scope="session")
 def thesis_problem():
-    return problem.build_problem(maps.builtin_map(), maps.THESIS_START, maps.THESIS_GOAL,
+    return build.build_problem(maps.builtin_map(), maps.THESIS_START, maps.THESIS_GOAL,
                                  spacing=10, radius=150, robot_radius=10)
 
 
@@ -59,4 +62,4 @@ def small_problem():
     occ[8:30, 12:16] = True
     occ[14:40, 24:28] = True
     m = maps.from_array(occ, resolution_m=1.0, source="small")
-    return problem.build_problem(m, (3, 35), (37, 3), spacing=3, radius=10, robot_radius=1)
+    return build.build_problem(m, (3, 35), (37, 3), spacing=3, radius=10, robot_radius=1)

@@ -1,0 +1,4 @@
+"""``python -m fuzzy_acs_jax.cli``: the ``fuzzy-acs`` command."""
+from .commands import run
+
+run()

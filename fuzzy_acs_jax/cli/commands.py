@@ -1,0 +1,250 @@
+"""``fuzzy-acs``: the command line.
+
+    fuzzy-acs plan                         # built-in map, thesis start and goal, default preset
+    fuzzy-acs plan --preset thesis --optimal --plot plan.png --json plan.json
+    fuzzy-acs plan ../shared/maps/movingai/arena.map --start 1 10 --goal 38 6 --spacing 1 --radius 10
+    fuzzy-acs follow --plot follow.png --gif follow.gif --json follow.json
+    fuzzy-acs follow --waypoints plan.json --lookahead 0.15
+    fuzzy-acs navigate --refine shortcut --json nav.json --plot nav.png --gif nav.gif
+    fuzzy-acs navigate --preset safe --closed-loop --lookahead 0.5
+    fuzzy-acs navigate ../shared/maps/movingai/arena.map --start 1 10 --goal 38 6 --spacing 1 --radius 10 --resolution 0.05
+
+Every value (the output file names and formats included) is checked before anything compiles or
+is written; a bad one exits with status 2 and one line on stderr naming it. An unreachable goal
+is a result: status 0, ``success: false`` and the reason.
+"""
+from __future__ import annotations
+
+import os
+import sys
+import time
+
+import fuzzy_acs_jax as pkg
+
+from .. import maps as maps_lib
+from ..graph import ProblemError
+from ..maps import with_resolution
+from ..pipeline import follow, navigate, plan
+from ..pursuit import DiffDrive, PursuitParams
+from ..util import compile_cache
+from .checks import (
+    _check_any_angle,
+    _check_follow_numbers,
+    _check_outputs,
+    _check_planning,
+    _error,
+    _load_waypoints,
+    _parse_overrides,
+)
+from .parser import CONTACTS, _UsageError, build_parser
+from .progress import _Progress
+from .study import _cmd_study
+
+__all__ = ["main"]
+
+
+def _planning_kwargs(args, progress: _Progress) -> dict:
+    """The keywords of ``planner.plan`` (and ``navigate``) from the shared planning options."""
+    kwargs = _parse_overrides(args.param)
+    return dict(resolution_m=args.resolution, spacing=args.spacing, radius=args.radius,
+                robot_radius=args.robot_radius, contact=args.contact or CONTACTS[0], nodes=args.nodes,
+                cost=args.cost, preset=args.preset, seed=args.seed, refine=args.refine or False,
+                n_ants=args.ants, n_iters=args.iters, max_steps=args.max_steps, progress=progress.stage, **kwargs)
+
+
+def _plan_from_args(args, m, optimal: bool, progress: _Progress):
+    """``planner.plan`` with the planning options the subcommands share (m: the loaded MAP or None)."""
+
+    kwargs = _planning_kwargs(args, progress)
+    progress.stage("planning (building the lattice, compiling and running the colony)")
+    return plan(m, args.start, args.goal, optimal=optimal, **kwargs)
+
+
+def _load_map_arg(args, path, resolution_m=None):
+    """The map file ``path`` read with --threshold, at --resolution (else ``resolution_m``); None for no path."""
+
+    if path is None:
+        return None
+    return with_resolution(maps_lib.load_map(path, threshold=args.threshold),
+                           args.resolution if args.resolution is not None else resolution_m)
+
+
+def _cmd_plan(args) -> int:
+
+    try:
+        _check_planning(args)
+        _check_outputs(args)
+        with _Progress("plan", not args.quiet) as progress:
+            m = _load_map_arg(args, args.map)
+            res = _plan_from_args(args, m, args.optimal, progress)
+    except (_UsageError, maps_lib.MapError, ProblemError, ValueError) as err:
+        return _error("plan", err)
+    return _emit(res, args, "plan")
+
+
+def _emit(res, args, command) -> int:
+    """Writes what was asked for (JSON, figure, animation) and prints the one human line."""
+    _add_startup(res)
+    try:
+        with _Progress(command, not args.quiet) as progress:
+            if args.json:
+                progress.stage(f"writing {args.json}")
+                res.save_json(args.json)
+            if args.plot:
+                progress.stage(f"drawing {args.plot}")
+                res.plot(args.plot)
+            if getattr(args, "gif", None):
+                progress.stage(f"rendering {args.gif}")
+                res.gif(args.gif)
+    except OSError as err:
+        print(f"fuzzy-acs {command}: error: cannot write {err.filename!r}: {err.strerror}", file=sys.stderr)
+        return 2
+    if not args.quiet:
+        print(res.summary())
+    return 0
+
+
+def _cmd_follow(args) -> int:
+
+    try:
+        _check_follow_numbers(args)
+        if not args.waypoints:
+            _check_planning(args)
+        _check_outputs(args)
+        wp = map_path = res_m = None
+        contact = None  # a plan made here is checked with its own convention
+        if args.waypoints:
+            wp, map_path, contact, res_m = _load_waypoints(args.waypoints)
+            if args.contact is not None and args.contact != contact:
+                raise _UsageError(f"--contact {args.contact} but the plan in {args.waypoints} was made with contact "
+                                  f"{contact}: leave --contact out to check it with the plan's convention")
+        params = PursuitParams(lookahead_m=args.lookahead, v_m_s=args.speed, max_omega=args.max_omega,
+                               goal_radius_m=args.goal_radius)
+        with _Progress("follow", not args.quiet) as progress:
+            if wp is not None:
+                if args.map is None and map_path and not os.path.exists(map_path):
+                    raise _UsageError(f"the map of the plan in {args.waypoints}, {map_path!r}, does not exist; "
+                                      "give it as MAP")
+                m = _load_map_arg(args, args.map or map_path, res_m)
+                if m is None:  # the built-in map
+
+                    m = with_resolution(maps_lib.builtin_map(), args.resolution or res_m)
+                path = wp
+            else:
+                m = _load_map_arg(args, args.map)
+                path = _plan_from_args(args, m, False, progress)
+                if not path.success:
+                    if not args.quiet:
+                        print(f"nothing to follow: {path.reason}")
+                    return 0
+                m = path.problem.map  # at --resolution
+            allow = args.allow_collisions or _check_any_angle(path, m, contact)
+            progress.stage("following the path (compiling and running the rollout)")
+            res = follow(path, m, params=params, dt=args.dt, horizon=args.horizon, mode=args.mode,
+                         integrator=args.integrator, allow_collisions=allow, contact=contact)
+    except (_UsageError, maps_lib.MapError, ProblemError, ValueError) as err:
+        return _error("follow", err)
+    return _emit(res, args, "follow")
+
+
+def _cmd_navigate(args) -> int:
+
+    try:
+        _check_follow_numbers(args)
+        _check_planning(args)
+        _check_outputs(args)
+        params = PursuitParams(lookahead_m=args.lookahead, v_m_s=args.speed, max_omega=args.max_omega,
+                               goal_radius_m=args.goal_radius)
+        with _Progress("navigate", not args.quiet) as progress:
+            m = _load_map_arg(args, args.map)
+            progress.stage("planning (building the lattice, compiling and running the colony)")
+            res = navigate(m, args.start, args.goal, robot=DiffDrive(), pursuit=params, dt=args.dt,
+                           horizon=args.horizon, mode=args.mode, integrator=args.integrator,
+                           allow_collisions=args.allow_collisions, optimal=args.optimal,
+                           closed_loop=args.closed_loop, **_planning_kwargs(args, progress))
+    except (_UsageError, maps_lib.MapError, ProblemError, ValueError) as err:
+        return _error("navigate", err)
+    return _emit(res, args, "navigate")
+
+
+#: What the command's start-up took (``_start_jax``): ``import_s`` and ``compile_cache_dir``; the
+#: JSON's "timing" gains them, and ``command_s`` (from the CLI's start to the result).
+_STARTUP: dict = {}
+_FIRST_CALL = True
+
+
+def _start_jax(args) -> None:
+    """Turns the persistent compilation cache on (unless --no-compile-cache or
+    $FUZZY_ACS_COMPILE_CACHE=off) before anything compiles, and imports JAX and the planner,
+    timed (``_STARTUP``)."""
+
+    _STARTUP.clear()
+    compiles = args.command in ("plan", "follow", "navigate") or (
+        args.command == "study" and getattr(args, "study_command", None) == "run")
+    if not compiles:
+        return
+
+    t = time.perf_counter()
+    if getattr(args, "no_compile_cache", False) or compile_cache.disabled_by_env():
+        compile_cache.disable_compile_cache()
+        folder = None
+    else:
+        folder = compile_cache.enable_compile_cache()
+    # the package (JAX with it) is imported before this module runs: its own clock says how long
+    # (once per process: a second main() in the same process imports nothing)
+    global _FIRST_CALL
+    imported = getattr(pkg, "_IMPORT_END", t) - getattr(pkg, "_IMPORT_START", t) if _FIRST_CALL else 0.0
+    start = min(getattr(pkg, "_IMPORT_START", t), t) if _FIRST_CALL else t
+    _FIRST_CALL = False
+    _STARTUP.update(import_s=imported, cache_setup_s=time.perf_counter() - t, compile_cache_dir=folder)
+    _STARTUP["_start"] = start
+
+
+def _add_startup(res) -> None:
+    """The command's start-up times into ``res.timing`` (a PlanResult's, or navigate's and its plan's)."""
+    if not _STARTUP:
+        return
+    extra = {k: v for k, v in _STARTUP.items() if not k.startswith("_")}
+    extra["command_s"] = time.perf_counter() - _STARTUP["_start"]
+    for timing in (getattr(res, "timing", None), getattr(getattr(res, "plan", None), "timing", None)):
+        if isinstance(timing, dict):
+            timing.update(extra)
+
+
+def main(argv=None) -> int:
+    """Runs the command line; returns the exit status (argparse's own exits included)."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as stop:  # --help, --version, a value argparse rejected
+        return stop.code if isinstance(stop.code, int) else (0 if stop.code is None else 2)
+    if args.command is None:
+        parser.print_help()
+        return 0
+    _start_jax(args)
+    if args.command == "plan":
+        return _cmd_plan(args)
+    if args.command == "study":
+        return _cmd_study(args)
+    if args.command == "navigate":
+        return _cmd_navigate(args)
+    return _cmd_follow(args)
+
+
+def run() -> None:
+    """The ``fuzzy-acs`` console script: :func:`main`, then the process ends at once with its status.
+
+    A finished command has written and closed all it writes (results go to a temp file, then a
+    rename; JAX's persistent cache stores an executable when it is compiled), so what the
+    interpreter would do at exit is only tearing down: ~0.2 s here, most of it freeing the XLA
+    client, of a command that takes ~1.5 s (issue 10). stdout and stderr are flushed first. An
+    exception is not caught here: it ends the process the usual way, with its traceback.
+    """
+    code = main()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(int(code))
+
+
+if __name__ == "__main__":
+    run()

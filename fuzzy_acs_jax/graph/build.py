@@ -1,0 +1,122 @@
+"""The planning problem: lattice nodes, the feasible moves, and the per-node terms the colony needs.
+
+Stage 2 of the pipeline (map -> problem -> colony -> result), built once per map, start and goal
+on the host (NumPy), then handed to the colony as a :class:`MoveGraph` pytree of device arrays.
+Thesis, NOTES.md sections 1.2-1.3 (lattice, reachability) and 1.5 (polar histogram rays).
+
+Nodes are the free lattice points, then an off-lattice start and goal, then (``nodes=
+"connected"``, :data:`NODE_SETS`) a few off-lattice *extra* nodes where the lattice misses a
+narrow passage. Moves use one static stencil of lattice offsets (never an n x n matrix), plus one
+column per extra node, tested with the collision rule of
+:mod:`geometry` (a move is feasible iff every pixel whose closed square its segment touches is
+inside the map and free in the inflated map; with ``contact="allowed"`` the any-angle benchmarks'
+rule, which lets it touch blocked squares' edges and corners), then packed into the compact table
+``[n_nodes, K]`` every colony array uses. Design and history: ``docs/DESIGN.md ("The planning problem")``.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .. import maps as maps_lib
+from .bridges import _host_moves, free_components
+from .checks import _check_point, _check_settings
+from .distances import _graph_cost_to_go, _reaches, _wavefront_host
+from .terms import _device, _goal_terms, _move_terms, _rays, _segment_clearance
+from .types import MoveGraph, Problem, ProblemError
+
+__all__ = ["build_problem"]
+
+
+def build_problem(
+    occupancy: maps_lib.OccupancyMap,
+    start,
+    goal,
+    *,
+    spacing: int = 10,
+    radius: float = 150.0,
+    robot_radius: float = 10.0,
+    n_rays: int = 72,
+    ray_range: float | None = None,
+    contact: str = "forbidden",
+    nodes: str = "lattice",
+) -> Problem:
+    """Builds the lattice, the stencil, the feasible moves and the polar rays for one request.
+
+    Args:
+      occupancy: the map (``maps.load_map`` / ``maps.from_array``).
+      start, goal: (x, y) pixels, integers (x = column, y = row from the top).
+      spacing: lattice spacing, integer px > 0 (thesis: 10).
+      radius: reach radius, px, >= spacing (thesis: 150).
+      robot_radius: px >= 0; obstacles are inflated by it (thesis robot: 20 cm = 10 px).
+      n_rays: polar histogram directions over the full circle, an integer >= 8.
+      ray_range: how far rays look, px (default: the radius, at least 75 px, the thesis's d_th).
+      contact: the collision rule's contact convention. ``"forbidden"`` (default): a move may not
+        touch a blocked pixel's closed square (a zero-clearance contact is a collision).
+        ``"allowed"``: the GPPC any-angle benchmarks' rule (Anya, Theta*): a move may touch blocked
+        squares' edges and corners, but not cross a blocked square's interior, pass between two
+        diagonally touching blocked squares, or run along an edge they share
+        (``docs/DESIGN.md``, "Contact conventions").
+      nodes: the node set (:data:`NODE_SETS`). ``"lattice"`` (default): the free lattice points,
+        and the start and goal when they are off the lattice. ``"connected"``: those plus extra
+        off-lattice nodes where the lattice misses a narrow passage (a one-cell door at spacing
+        2-4 has no lattice point in or near it): within every connected component of the free
+        space (:func:`free_components`), the pieces of the lattice's move graph are joined by a
+        minimum spanning forest of geodesic bridges (one multi-source Dijkstra on the free pixels,
+        Mehlhorn's Steiner-tree construction), each bridge strung with the fewest nodes a greedy
+        farthest-visible walk along it needs; then a start (goal) with no move to (from) another
+        node of its component is joined to the nearest one the same way. Extra nodes follow the
+        start and goal in the node order (``Problem.n_extra``, ``MoveGraph.extra_col``), their
+        moves are tested with the same collision rule and reach as every other move, and the move
+        table keeps its layout (one more full-layout column per extra node). At most
+        (pieces - components) bridges plus two: bounded by how the lattice breaks, not by the map.
+        Spacing 1 never adds a node (every free pixel is on the lattice). ``"bridged"``: as
+        ``"connected"``, then for shorter paths a greedy geodesic spanner over the geodesic Voronoi
+        regions of all nodes: the gap between two nodes whose regions touch gets a bridge when the
+        moves so far need more than :data:`BRIDGE_STRETCH` times the geodesic through it (at most
+        one per touching pair; several times the nodes of ``"connected"`` where the lattice breaks
+        up, much shorter optima). ``Problem.joined`` says whether the moves lead from the start to
+        the goal wherever the free space does (every node set).
+
+    Returns:
+      A :class:`Problem`. Raises :class:`ProblemError` naming any bad value, before compiling.
+    """
+    spacing, radius, robot_radius, n_rays, ray_range = _check_settings(
+        occupancy, spacing, radius, robot_radius, n_rays, ray_range, contact, nodes)
+    m = occupancy
+    dist = maps_lib.distance_field(m.occupied)
+    inflated = maps_lib.inflate(m.occupied, robot_radius, dist)
+    if inflated.all():
+        raise ProblemError(f"map {m.source!r}: no free cell is left after inflating by robot radius {robot_radius:g} px")
+    start_xy = _check_point("start", start, m, inflated, dist, robot_radius)
+    goal_xy = _check_point("goal", goal, m, inflated, dist, robot_radius)
+    if start_xy == goal_xy:
+        raise ProblemError(f"start and goal are the same point {start_xy}")
+
+    node_set = nodes
+    wave = _wavefront_host(inflated, goal_xy, contact=contact)
+    # the free-space components only where the node set needs them (scipy.ndimage's import alone
+    # is 0.2-0.3 s of a CLI command); the start and goal are apart exactly when the wavefront does
+    # not reach the start: its steps join 4-connected pixels (a diagonal step needs a free side
+    # pixel under both contacts), and every 4-connected step is one of them
+    labels = free_components(inflated) if node_set != "lattice" else None
+    nodes, stencil, nbr, valid, full_slot, extra_col = _host_moves(inflated, labels, spacing, radius, contact, node_set,
+                                                                   start_xy, goal_xy)
+    step_len, sector, clearance = _move_terms(nodes.xy, nbr, valid, dist, robot_radius, n_rays)
+    goal_dist, goal_geo, goal_slot = _goal_terms(nodes.xy, wave, goal_xy, nbr, nodes.goal)
+    goal_cost = _graph_cost_to_go(nbr, step_len, nodes.goal)
+    rays = _rays(m.occupied, nodes.xy, n_rays, ray_range)
+    separated = not np.isfinite(wave[start_xy[1], start_xy[0]])
+    joined = bool(separated or _reaches(nbr, nodes.start, nodes.goal))
+
+    f32, i32 = (lambda a: _device(a, np.float32)), (lambda a: _device(a, np.int32))
+    graph = MoveGraph(
+        xy=f32(nodes.xy), nbr=i32(nbr), step_len=f32(step_len), clearance=f32(clearance),
+        seg_clear=f32(_segment_clearance(nodes.xy, nbr, valid, dist, robot_radius)), sector=i32(sector), rays=f32(rays), goal_dist=f32(goal_dist), goal_geo=f32(goal_geo),
+        goal_cost=f32(goal_cost), goal_slot=i32(goal_slot), anchor=i32(nodes.anchor), full_slot=i32(full_slot),
+        off_index=i32(stencil.off_index), extra_col=i32(extra_col), start=i32(nodes.start), goal=i32(nodes.goal),
+        radius=f32(radius), robot_radius=f32(robot_radius),
+    )
+    return Problem(map=m, inflated=inflated, distance=dist, start_xy=start_xy, goal_xy=goal_xy,
+                   spacing=spacing, radius=float(radius), robot_radius=float(robot_radius), graph=graph,
+                   n_lattice=nodes.n_lat, offsets=stencil.offsets, n_rays=n_rays, contact=contact,
+                   nodes=node_set, n_extra=nodes.n_extra, joined=joined)

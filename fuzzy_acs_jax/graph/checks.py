@@ -1,0 +1,79 @@
+"""Checks on :func:`build_problem`'s settings, start and goal, before anything heavy runs."""
+from __future__ import annotations
+
+import math
+
+from .. import maps as maps_lib
+from ..util import check_int, check_range
+from .geometry import check_contact
+from .types import NODE_SETS, ProblemError
+
+__all__ = ["check_nodes"]
+
+
+# ----------------------------------------------------------------------------------------------
+# Validation (one way: fuzzy_acs_jax.validation, raising ProblemError)
+# ----------------------------------------------------------------------------------------------
+_OWNER = "build_problem"
+
+
+def _real(name: str, value, lo=None, hi=None, lo_open=False) -> float:
+    """``value`` as a float, finite and in the range (:func:`validation.check_range`)."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ProblemError(f"{_OWNER} {name} must be a number, got {value!r}") from None
+    check_range(_OWNER, name, v, lo, hi, lo_open=lo_open, error=ProblemError)
+    return v
+
+
+def check_nodes(value, owner: str = _OWNER, error=ProblemError) -> str:
+    """``value`` if it names a node set (:data:`NODE_SETS`), else ``error`` naming them."""
+    if not isinstance(value, str) or value not in NODE_SETS:
+        raise error(f"{owner} nodes must be one of {', '.join(repr(c) for c in NODE_SETS)}, got {value!r}")
+    return value
+
+
+def _check_settings(occupancy, spacing, radius, robot_radius, n_rays, ray_range, contact="forbidden",
+                    nodes="lattice"):
+    """The settings of :func:`build_problem`, checked; returns the numeric ones as (int, float,
+    float, int, float), the default ray range filled in."""
+    check_contact(contact, _OWNER, error=ProblemError)
+    check_nodes(nodes, _OWNER, error=ProblemError)
+    if not isinstance(occupancy, maps_lib.OccupancyMap):
+        raise ProblemError(f"occupancy must be an OccupancyMap (see fuzzy_acs_jax.maps), got {type(occupancy)}")
+    spacing = check_int(_OWNER, "spacing", spacing, lo=1, error=ProblemError)
+    radius = _real("radius", radius, lo=0, lo_open=True)
+    if radius < spacing:
+        raise ProblemError(f"radius ({radius:g} px) must be >= spacing ({spacing} px), or no lattice move is in reach")
+    diagonal = math.hypot(occupancy.width, occupancy.height)
+    if radius > diagonal:
+        raise ProblemError(f"radius ({radius:g} px) must be <= the map's diagonal ({diagonal:.1f} px, "
+                           f"{occupancy.width} x {occupancy.height} px map)")
+    robot_radius = _real("robot_radius", robot_radius, lo=0)
+    n_rays = check_int(_OWNER, "n_rays", n_rays, lo=8, error=ProblemError)
+    ray_range = (max(radius, 75.0) if ray_range is None
+                 else _real("ray_range", ray_range, lo=1, hi=max(diagonal, 75.0)))
+    return spacing, radius, robot_radius, n_rays, ray_range
+
+
+def _check_point(name, p, m: maps_lib.OccupancyMap, inflated, dist, robot_radius) -> tuple[int, int]:
+    """(x, y) as Python ints: integers, on the map, free and clear of the robot radius."""
+    try:
+        ok = p is not None and len(p) == 2
+    except TypeError:
+        ok = False
+    if not ok:
+        raise ProblemError(f"{name} must be a pair (x, y) of pixels, got {p!r}")
+    # any integer here; the range (the map) is checked below, with its own message
+    x = check_int(_OWNER, f"{name} x", p[0], lo=-math.inf, error=ProblemError)
+    y = check_int(_OWNER, f"{name} y", p[1], lo=-math.inf, error=ProblemError)
+    if not m.inside(x, y):
+        raise ProblemError(f"{name} ({x}, {y}) is outside the map {m.source!r} ({m.width} x {m.height} px): "
+                           f"allowed x in [0, {m.width - 1}], y in [0, {m.height - 1}]")
+    if m.occupied[y, x]:
+        raise ProblemError(f"{name} ({x}, {y}) lies inside an obstacle of map {m.source!r}")
+    if inflated[y, x]:
+        raise ProblemError(f"{name} ({x}, {y}) is within the robot radius {robot_radius:g} px of an "
+                           f"obstacle (its clearance is {float(dist[y, x]):.2f} px; need > {robot_radius:g})")
+    return x, y

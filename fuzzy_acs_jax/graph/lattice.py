@@ -1,0 +1,227 @@
+"""The lattice node set: nodes, the move stencil, the feasible lattice moves and the compact table."""
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from .geometry import _feasible_offsets, _feasible_pairs, _padded_free, stencil_offsets
+
+
+# ----------------------------------------------------------------------------------------------
+# Building: nodes -> stencil -> moves -> compact table -> node terms
+# ----------------------------------------------------------------------------------------------
+class _Nodes(NamedTuple):
+    """The nodes of one problem. n = n_lat + (start off the lattice) + (goal off the lattice) + n_extra."""
+
+    xy: np.ndarray         # int64 [n, 2] pixels: lattice nodes row-major, then off-lattice start, goal, extras
+    anchor: np.ndarray     # int64 [n, 2] nearest lattice coordinates (i, j) = rint(xy / spacing)
+    lat_index: np.ndarray  # int64 [ceil(H / s), ceil(W / s)] node of lattice point (j, i), -1 = blocked
+    n_lat: int
+    start: int
+    goal: int
+    n_extra: int = 0       # extra nodes (nodes="connected"): the last n_extra rows
+
+
+def _nodes(inflated: np.ndarray, spacing: int, start_xy, goal_xy) -> _Nodes:
+    """The free lattice points of ``inflated`` (bool [H, W]), then the start and the goal when
+    they are not lattice points themselves."""
+    h, w = inflated.shape
+    ly, lx = np.nonzero(~inflated[::spacing, ::spacing])
+    lat = np.stack([lx * spacing, ly * spacing], axis=1).astype(np.int64)  # [n_lat, 2] pixels
+    n_lat = len(lat)
+    lat_index = -np.ones((math.ceil(h / spacing), math.ceil(w / spacing)), dtype=np.int64)
+    lat_index[ly, lx] = np.arange(n_lat)
+
+    def node_of(x, y):
+        if x % spacing == 0 and y % spacing == 0:
+            return int(lat_index[y // spacing, x // spacing])
+        return -1
+
+    xy = [lat]
+    start = node_of(*start_xy)
+    if start < 0:
+        start = n_lat + len(xy) - 1
+        xy.append(np.array([start_xy]))
+    goal = node_of(*goal_xy)
+    if goal < 0:
+        goal = n_lat + len(xy) - 1
+        xy.append(np.array([goal_xy]))
+    xy = np.concatenate(xy, axis=0)
+    anchor = np.rint(xy / spacing).astype(np.int64)
+    return _Nodes(xy=xy, anchor=anchor, lat_index=lat_index, n_lat=n_lat, start=start, goal=goal)
+
+
+class _Stencil(NamedTuple):
+    """The full layout's stencil (see :func:`_stencil`). R = floor((radius + spacing) / spacing)."""
+
+    offsets: np.ndarray    # int32 [n_off, 2] lattice offsets (di, dj), (0, 0) first
+    in_reach: np.ndarray   # int64 [n_reach] indices of the offsets with 0 < |o| spacing <= radius
+    off_index: np.ndarray  # int32 [2R + 1, 2R + 1] index of offset (di, dj) at (dj + R, di + R), -1 = none
+
+
+def _with_extras(nodes: _Nodes, extra_xy, spacing: int) -> _Nodes:
+    """``nodes`` (lattice, start, goal) with the extra nodes ``extra_xy`` (int [m, 2] pixels) appended."""
+    extra_xy = np.asarray(extra_xy, dtype=np.int64).reshape(-1, 2)
+    base = len(nodes.xy) - nodes.n_extra
+    xy = np.concatenate([nodes.xy[:base], extra_xy], axis=0)
+    anchor = np.rint(xy / spacing).astype(np.int64)
+    return nodes._replace(xy=xy, anchor=anchor, n_extra=len(extra_xy))
+
+
+def _stencil(spacing: int, radius: float) -> _Stencil:
+    """The full layout's stencil: (0, 0) and every offset within ``radius + spacing``.
+
+    It reaches one spacing further than a lattice node's moves so that an off-lattice start finds
+    every lattice point within the radius of *itself* through its anchor (its nearest lattice
+    point, which may be a candidate too); lattice nodes use only ``in_reach`` (the rest of their
+    row is infeasible by construction).
+    """
+    offsets = stencil_offsets(spacing, radius + spacing, include_zero=True)  # [n_off, 2] lattice units
+    d2 = (offsets ** 2).sum(1)
+    in_reach = np.nonzero((d2 > 0) & (d2 * spacing ** 2 <= radius * radius + 1e-9))[0]
+    half = int(math.floor((radius + spacing) / spacing))
+    off_index = -np.ones((2 * half + 1, 2 * half + 1), dtype=np.int32)
+    off_index[offsets[:, 1] + half, offsets[:, 0] + half] = np.arange(len(offsets))
+    return _Stencil(offsets=offsets, in_reach=in_reach, off_index=off_index)
+
+
+def _stencil_targets(nodes: _Nodes, offsets: np.ndarray) -> np.ndarray:
+    """int64 [n, n_off]: the lattice node at ``anchor + offset`` of every node, -1 = none / blocked."""
+    gj, gi = nodes.lat_index.shape
+    tgt = nodes.anchor[:, None, :] + offsets[None, :, :]  # [n, n_off, 2] (i, j)
+    in_grid = (tgt[..., 0] >= 0) & (tgt[..., 0] < gi) & (tgt[..., 1] >= 0) & (tgt[..., 1] < gj)
+    return np.where(in_grid, nodes.lat_index[np.clip(tgt[..., 1], 0, gj - 1), np.clip(tgt[..., 0], 0, gi - 1)], -1)
+
+
+def _lattice_moves(nodes: _Nodes, stencil: _Stencil, free_pad: np.ndarray, pad: int, spacing: int,
+                   contact: str = "forbidden") -> np.ndarray:
+    """bool [n_lat, n_reach]: the lattice sources' in-reach moves, one gather per offset
+    (translation invariance of the collision rule), before any masking (moves into the start and
+    out of the goal included: the collision rule is symmetric)."""
+    n_lat, offsets, in_reach = nodes.n_lat, stencil.offsets, stencil.in_reach
+    offs = offsets[in_reach]                                                  # [m, 2] lattice units
+    tgt = _stencil_targets(nodes._replace(anchor=nodes.anchor[:n_lat]), offs)  # [n_lat, m]
+    # Only moves to a free lattice point are tested, and of each pair of opposite offsets only the
+    # first: the rule is symmetric (the segment a -> a + d touches the pixels a + d -> a does), so
+    # the move a -> a - d is the move (a - d) -> a read off the other column (half the gathers of
+    # the build's slowest part; the same table, tested against testing every pair).
+    column = {tuple(o): k for k, o in enumerate(offs.tolist())}
+    opposite = np.array([column[(-o[0], -o[1])] for o in offs.tolist()])
+    first = np.arange(len(offs)) < opposite
+    ok = np.zeros(tgt.shape, dtype=bool)
+    ok[:, first] = _feasible_offsets(free_pad, pad, nodes.xy[:n_lat], offs[first] * spacing, contact,
+                                     mask=tgt[:, first] >= 0)
+    back = np.nonzero(~first)[0]
+    t = tgt[:, back]
+    ok[:, back] = np.where(t >= 0, ok[np.maximum(t, 0), opposite[back][None, :]], False)
+    return ok
+
+
+def _pad_for(radius: float, spacing: int) -> int:
+    """The blocked border of the padded map (:func:`geometry._padded_free`): every tested segment
+    (at most ``radius`` long, from a pixel at most ``spacing`` from its anchor) stays on it."""
+    return int(math.ceil(radius)) + 2 * spacing + 2
+
+
+def _moves(nodes: _Nodes, stencil: _Stencil, inflated: np.ndarray, spacing: int, radius: float,
+           contact: str = "forbidden", lattice_ok: np.ndarray | None = None):
+    """Full-layout feasibility of every node's moves: the stencil slots, one column per extra
+    node, the goal slot last.
+
+    Lattice sources test their in-reach offsets with one gather per offset; an off-lattice start
+    and the extra nodes test their own segments to the lattice points within ``radius`` of
+    themselves; every node within reach of an extra node, or of an off-lattice goal, gets it in
+    that node's column. The goal has no moves and nothing moves back into the start; no move has
+    length 0. ``contact`` is the collision rule's convention (:data:`geometry.CONTACTS`).
+    ``lattice_ok``: :func:`_lattice_moves` when already computed.
+
+    Returns:
+      full_nbr: int64 [n, n_off + n_extra + 1] target node per slot (-1 = none); full_ok: bool
+      [n, n_off + n_extra + 1] the slot is a feasible move.
+    """
+    xy, n_lat, start, goal = nodes.xy, nodes.n_lat, nodes.start, nodes.goal
+    offsets, in_reach = stencil.offsets, stencil.in_reach
+    n, n_off, n_ext = len(xy), len(offsets), nodes.n_extra
+    e0 = n - n_ext  # the first extra node
+    r2 = radius * radius + 1e-9
+    pad = _pad_for(radius, spacing)
+    free_pad = _padded_free(inflated, pad)
+
+    full_nbr = _stencil_targets(nodes, offsets)
+    full_ok = np.zeros((n, n_off + 1), dtype=bool)
+    if lattice_ok is None:
+        lattice_ok = _lattice_moves(nodes, stencil, free_pad, pad, spacing, contact)
+    full_ok[:n_lat, in_reach] = lattice_ok
+    if start >= n_lat:  # an off-lattice start: its own segments, within the radius of the start itself
+        delta = nodes.anchor[start] * spacing + offsets * spacing - xy[start]  # [n_off, 2] pixels
+        cand = ((delta ** 2).sum(1) <= r2) & (full_nbr[start] >= 0)
+        full_ok[start, np.nonzero(cand)[0]] = _feasible_offsets(free_pad, pad, xy[start:start + 1], delta[cand],
+                                                                contact)[0]
+    if n_ext:  # extra sources: likewise, all (extra, offset) pairs in one gather
+        delta = (nodes.anchor[e0:, None, :] + offsets[None]) * spacing - xy[e0:, None, :]  # [n_ext, n_off, 2]
+        rows, cols = np.nonzero(((delta ** 2).sum(-1) <= r2) & (full_nbr[e0:] >= 0))
+        full_ok[e0 + rows, cols] = _feasible_pairs(free_pad, pad, xy[e0 + rows], delta[rows, cols], contact)
+    full_nbr = np.concatenate([full_nbr, -np.ones((n, 1), dtype=np.int64)], axis=1)
+    if goal >= n_lat:  # the goal slot: every node within reach of an off-lattice goal
+        d_goal = xy[goal] - xy  # [n, 2]
+        d2 = (d_goal ** 2).sum(1)
+        near = np.nonzero((d2 <= r2) & (d2 > 0) & (np.arange(n) != goal))[0]
+        near = near[_feasible_pairs(free_pad, pad, xy[near], d_goal[near], contact)]
+        full_ok[near, n_off] = True
+        full_nbr[near, n_off] = goal
+    if n_ext:  # the extra columns, before the goal slot: column n_off + k holds extra node e0 + k
+        ext_nbr = np.broadcast_to(np.arange(e0, n, dtype=np.int64), (n, n_ext)).copy()
+        ext_ok = np.zeros((n, n_ext), dtype=bool)
+        # lattice sources: those in each extra node's own stencil window (the reach is symmetric)
+        lat_src = full_nbr[e0:, :n_off]  # [n_ext, n_off]
+        kk, cc = np.nonzero(lat_src >= 0)
+        src = np.concatenate([lat_src[kk, cc], np.zeros(0, np.int64)])
+        ext = kk
+        # off-lattice sources (start, goal, extras): all pairs
+        off_src = np.arange(n_lat, n)
+        ss, kk2 = np.meshgrid(off_src, np.arange(n_ext), indexing="ij")
+        src = np.concatenate([src, ss.ravel()])
+        ext = np.concatenate([ext, kk2.ravel()])
+        delta = xy[e0 + ext] - xy[src]
+        d2 = (delta ** 2).sum(1)
+        keep = (d2 <= r2) & (d2 > 0) & (src != goal) & (src != e0 + ext)
+        src, ext, delta = src[keep], ext[keep], delta[keep]
+        ext_ok[src, ext] = _feasible_pairs(free_pad, pad, xy[src], delta, contact)
+        full_nbr = np.concatenate([full_nbr[:, :n_off], ext_nbr, full_nbr[:, n_off:]], axis=1)
+        full_ok = np.concatenate([full_ok[:, :n_off], ext_ok, full_ok[:, n_off:]], axis=1)
+    full_ok[goal] = False  # the goal is terminal
+    full_ok &= full_nbr >= 0
+    full_ok &= full_nbr != start  # no move back into the start (it is always visited)
+    return full_nbr, full_ok
+
+
+#: K is a multiple of this: the colony's two-level roulette (``ColonyConfig.roulette_block``,
+#: default 16) reads each row in blocks of 16 slots, and a row that is already a whole number of
+#: blocks needs no per-step pad (a copy of every ant's row). Padding slots are never chosen (nbr -1),
+#: so no path, length or choice depends on it.
+SLOT_ALIGN = 16
+
+
+def _compact(full_nbr: np.ndarray, full_ok: np.ndarray):
+    """The compact move table: each node's feasible slots packed to the front, in stencil order,
+    padded to K = the largest row count rounded up to a multiple of :data:`SLOT_ALIGN`.
+
+    Args:
+      full_nbr, full_ok: [n, n_full] from :func:`_moves`.
+    Returns:
+      nbr: int64 [n, K] target node, -1 = padding; valid: bool [n, K] = nbr >= 0;
+      full_slot: int32 [n, n_full] compact slot of each stencil slot, -1 = infeasible.
+    """
+    n, n_full = full_ok.shape
+    k_real = max(int(full_ok.sum(1).max()), 1)
+    k_max = -(-k_real // SLOT_ALIGN) * SLOT_ALIGN
+    order = np.argsort(~full_ok, axis=1, kind="stable")[:, :k_real]  # stencil slot per compact slot
+    valid = np.take_along_axis(full_ok, order, axis=1)
+    nbr = np.where(valid, np.take_along_axis(full_nbr, order, axis=1), -1)
+    full_slot = -np.ones((n, n_full), dtype=np.int32)
+    rows = np.repeat(np.arange(n)[:, None], k_real, axis=1)
+    full_slot[rows[valid], order[valid]] = np.nonzero(valid)[1]
+    pad = ((0, 0), (0, k_max - k_real))
+    return np.pad(nbr, pad, constant_values=-1), np.pad(valid, pad), full_slot

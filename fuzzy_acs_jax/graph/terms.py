@@ -1,0 +1,87 @@
+"""Per-move and per-node terms the colony reads: clearance, polar rays, goal distances."""
+from __future__ import annotations
+
+import math
+
+import jax
+import numpy as np
+
+from .geometry import _cast_rays, _padded_free, segment_cells
+
+
+def _segment_clearance(xy, nbr, valid, dist, robot_radius: float):
+    """f64 [n, K]: per move, the smallest ``dist - robot_radius`` over the pixels its segment touches
+    (:func:`geometry.segment_cells`, both ends included; 0 on padding). Moves are grouped by their
+    integer offset, so each offset's cells are listed once."""
+    vec = (xy[np.maximum(nbr, 0)] - xy[:, None, :]).astype(np.int64)  # [n, K, 2]
+    out = np.zeros(nbr.shape, np.float64)
+    rows, cols = np.nonzero(valid)
+    if rows.size == 0:
+        return out
+    d = vec[rows, cols]
+    w = dist.shape[1]
+    flat = np.ascontiguousarray(dist).ravel()
+    base = xy[:, 1].astype(np.int64) * w + xy[:, 0]
+    half = int(np.abs(d).max())
+    code = (d[:, 0] + half) * (2 * half + 1) + (d[:, 1] + half)        # one integer per offset
+    order = np.argsort(code, kind="stable")
+    uniq, start = np.unique(code[order], return_index=True)
+    for u, lo, hi in zip(uniq, start, np.append(start[1:], len(order))):
+        sel = order[lo:hi]
+        dx, dy = int(u // (2 * half + 1) - half), int(u % (2 * half + 1) - half)
+        cells = segment_cells(dx, dy)                                       # [c, 2] (x, y)
+        # the touched pixels lie in the box of the two end pixels, inside the map: no clipping
+        out[rows[sel], cols[sel]] = flat[base[rows[sel]][:, None] + (cells[:, 1] * w + cells[:, 0])[None, :]].min(axis=1)
+    return np.where(valid, np.minimum(out - robot_radius, 1e6), 0.0)
+
+
+def _move_terms(xy, nbr, valid, dist, robot_radius: float, n_rays: int):
+    """Per compact slot: step length, polar sector at the source, and the target's clearance.
+
+    Args:
+      xy: int [n, 2]; nbr, valid: [n, K] from :func:`_compact`; dist: f32 [H, W] distance field.
+    Returns:
+      step_len f64 [n, K] (0 on padding), sector int64 [n, K], clearance f64 [n, K] (0 on padding).
+    """
+    vec = xy[np.maximum(nbr, 0)] - xy[:, None, :]  # [n, K, 2]
+    step_len = np.where(valid, np.hypot(vec[..., 0], vec[..., 1]), 0.0)
+    ang = np.arctan2(vec[..., 1], vec[..., 0])
+    sector = np.mod(np.rint(ang / (2 * np.pi / n_rays)).astype(np.int64), n_rays)
+    node_clear = dist[xy[:, 1], xy[:, 0]].astype(np.float64) - robot_radius
+    node_clear = np.minimum(node_clear, 1e6)  # an obstacle-free map has infinite distance
+    clearance = np.where(valid, node_clear[np.maximum(nbr, 0)], 0.0)
+    return step_len, sector, clearance
+
+
+def _goal_terms(xy, wave, goal_xy, nbr, goal_node: int):
+    """Per node: straight-line and wavefront distance to the goal, and the compact goal slot.
+
+    Args:
+      xy: int [n, 2]; wave: f32 [H, W] the goal's wavefront (:func:`wavefront`); goal_xy: (x, y);
+        nbr: [n, K].
+    Returns:
+      goal_dist f64 [n]; goal_geo f32 [n] (unreachable: 10 x the largest finite value + 1);
+      goal_slot int32 [n] (-1 = none).
+    """
+    gx, gy = goal_xy
+    goal_dist = np.hypot(xy[:, 0] - gx, xy[:, 1] - gy)
+    geo = wave[xy[:, 1], xy[:, 0]]
+    finite = np.isfinite(geo)
+    geo = np.where(finite, geo, 10.0 * (geo[finite].max() if finite.any() else 1.0) + 1.0)
+    goal_slot = np.full(len(xy), -1, dtype=np.int32)
+    rows, cols = np.nonzero(nbr == goal_node)
+    goal_slot[rows] = cols
+    return goal_dist, geo, goal_slot
+
+
+def _rays(occupied, xy, n_rays: int, ray_range: float) -> jax.Array:
+    """f32 [n, n_rays]: obstacle distance per direction from every node, on the *uninflated* map."""
+    rpad = int(math.ceil(ray_range)) + 2
+    blocked_pad = ~_padded_free(occupied, rpad)
+    return _cast_rays(_device(blocked_pad, bool), rpad, _device(xy, np.int32), n_rays=n_rays, ray_range=float(ray_range))
+
+
+def _device(a, dtype) -> jax.Array:
+    """``a`` as a device array of ``dtype``, converted on the host (``jnp.asarray`` would compile a
+    staging or conversion program for every new shape: ~10 ms each in every process)."""
+    return jax.device_put(np.asarray(a, dtype))

@@ -1,0 +1,330 @@
+"""The notebook-level API: ``plan(...)`` -> :class:`PlanResult` (stage 4, the result).
+
+>>> from fuzzy_acs_jax import plan
+>>> res = plan(preset="default", seed=0, optimal=True)   # the built-in map, thesis start/goal
+>>> res.length, res.gap_percent, res.waypoints
+>>> res.plot("plan.png")
+
+Everything is validated before anything compiles; an unreachable goal is a result with
+``success=False`` and a ``reason``, never an exception or NaN.
+"""
+from __future__ import annotations
+
+import functools
+import math
+import time
+from typing import Callable
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from .. import colony
+from .. import maps as maps_lib
+from ..colony import COSTS, ColonyConfig, Params, check_problem_fits, check_seed, edge_cost, get_preset, make_solver
+from ..exact import optimal_path, refine_path, turn_optimum
+from ..graph import Problem, ProblemError, build_problem, check_contact, check_nodes, fewest_moves, path_cost
+from ..maps import check_resolution, default_robot_radius, load_plan_map
+from ..util import CacheEvents, compile_cache
+from . import closed_loop as closed_loop_lib
+from .closed_loop import ClosedLoop, LoopParams
+from .results import PlanResult
+
+__all__ = ["plan_closed_loop", "plan", "plan_problem", "REFINE_MODES"]
+
+
+#: ``refine=`` values: off, the exact shortcut only, shortcut then the smooth pass (True = "continuous").
+REFINE_MODES = (False, "shortcut", "continuous", True)
+
+
+#: Above this many candidate evaluations (iterations x ants x cap x slots) a plan with a progress
+#: callback runs its iterations in chunks and reports after each (about a second of work here).
+CHUNKED_WORK = 5e7
+
+
+def _run_colony(problem: Problem, params: Params, config: ColonyConfig, key, progress, timing: dict):
+    """One colony; in chunks of iterations with a report after each when the run is long."""
+    g = problem.graph
+    work = config.n_iters * config.n_ants * config.max_steps * problem.n_slots
+    if progress is None or work < CHUNKED_WORK or config.n_iters < 10:
+        compiled = compile_cache.compiled(("colony", config), make_solver(config), (g, params, key), timing)
+        t = time.perf_counter()
+        out = jax.block_until_ready(compiled(g, params, key))
+        timing["run_s"] = time.perf_counter() - t
+        return out
+    # the same iterations, a tenth at a time (at most two programs: the chunk and the rest);
+    # the same bits as one call (tested)
+    n = config.n_iters
+    chunk = -(-n // 10)
+    sizes = [chunk] * (n // chunk) + ([n % chunk] if n % chunk else [])
+    t = time.perf_counter()
+    before = CacheEvents.snapshot()
+    init = jax.jit(lambda gg, pp, kk: colony.init(gg, pp, config, kk)).lower(g, params, key).compile()
+    state = init(g, params, key)
+    runs = {c: jax.jit(functools.partial(colony.run, config=config, n_iters=c)).lower(g, params, state).compile()
+            for c in set(sizes)}
+    timing["compile_s"] = time.perf_counter() - t
+    timing["compile_cache"] = CacheEvents.verdict(before)
+    t = time.perf_counter()
+    metrics, done = [], 0
+    for c in sizes:
+        state, m = runs[c](g, params, state)
+        metrics.append(m)
+        done += c
+        best = float(m.best_length[-1])
+        progress(f"colony iteration {done}/{n}, best {best:.2f} px" if math.isfinite(best)
+                 else f"colony iteration {done}/{n}, no path yet")
+    metrics = jax.tree.map(lambda *xs: jnp.concatenate(xs), *metrics)
+    out = jax.block_until_ready(jax.jit(colony.result)(g, state, metrics))
+    timing["run_s"] = time.perf_counter() - t
+    return out
+
+
+def check_refine(refine) -> str | None:
+    """The refinement mode of ``refine=`` (None = off), or ValueError naming the allowed values."""
+    if refine is False or refine is None:
+        return None
+    if refine is True:
+        return "continuous"
+    if isinstance(refine, str) and refine in ("shortcut", "continuous"):
+        return refine
+    raise ValueError(f"refine must be False, True, 'shortcut' or 'continuous', got {refine!r}")
+
+
+def plan_problem(problem: Problem, params: Params, config: ColonyConfig, *, seed: int = 0,
+                 optimal: bool = False, preset: str = "custom",
+                 progress: Callable[[str], None] | None = None, refine=False, closed_loop=None) -> PlanResult:
+    """Runs one colony on a built problem; see :func:`plan`."""
+    if not isinstance(params, Params) or not isinstance(config, ColonyConfig):
+        raise ValueError("params and config must be a fuzzy_acs_jax.Params and ColonyConfig")
+    mode = check_refine(refine)
+    seed = check_seed(seed)
+    check_problem_fits(problem.n_nodes, config)
+    report = progress or (lambda text: None)
+    timing = {}
+    opt, h = None, None
+    t = time.perf_counter()
+    t_opt = c_opt = None
+    if optimal:
+        report("computing the exact optimum")
+        opt = optimal_path(problem)
+        if config.cost == "turn" and opt.success:
+            report("computing the exact turn-aware optimum (lifted graph)")
+            t_opt = turn_optimum(problem, float(params.w_turn), float(params.w_moves))
+        elif config.cost == "clearance" and opt.success:
+            c_opt = optimal_path(problem, cost=edge_cost(problem.graph, params, config))
+        timing["optimum_s"] = time.perf_counter() - t
+        reachable = opt.success
+    else:
+        h = fewest_moves(problem)
+        timing["reachability_s"] = time.perf_counter() - t
+        reachable = h is not None
+    empty = np.zeros((0, 2))
+    if not reachable:
+        reason = (f"the goal {problem.goal_xy} cannot be reached from {problem.start_xy}: no sequence of "
+                  f"collision-free moves (spacing {problem.spacing} px, radius {problem.radius:g} px, "
+                  f"robot radius {problem.robot_radius:g} px"
+                  f"{'' if problem.contact == 'forbidden' else ', contact ' + problem.contact}"
+                  f"{'' if problem.nodes == 'lattice' else ', nodes ' + problem.nodes}) joins them")
+        if not problem.joined:
+            reason += ("; the free space does join them: the lattice misses a narrow passage "
+                       "(nodes='connected' / --nodes connected adds nodes there)")
+        return PlanResult(False, reason, math.inf, empty, math.inf if optimal else None, opt, None, problem,
+                          params, config, int(seed), preset, timing,
+                          optimal_cost=math.inf if optimal else None)
+    loop_info = None
+    if closed_loop is not None:
+
+        if not isinstance(closed_loop, ClosedLoop):
+            raise ValueError(f"closed_loop must be a closed_loop.ClosedLoop, got {type(closed_loop).__name__}")
+        report("compiling and running the closed-loop colony (the robot drives every ant's path)")
+        out, base_cost, loop_info = closed_loop_lib.run(problem, params, config, closed_loop, seed, timing)
+    else:
+        report("compiling and running the colony")
+        out = jax.device_get(_run_colony(problem, params, config, jax.random.key(int(seed)), progress, timing))
+    success = bool(out.success)
+    if success:
+        m = int(out.n_moves)
+        waypoints = np.asarray(out.best_xy[: m + 1], dtype=np.float64)
+        reason = ""
+    else:
+        waypoints = empty
+        h = fewest_moves(problem) if h is None else h
+        reason = (f"no ant reached the goal within max_steps={config.max_steps} moves "
+                  f"(the goal is reachable in {h} moves; raise --max-steps or --iters)")
+        if loop_info is not None and np.any(np.asarray(out.arrived) > 0):
+            reason = closed_loop_lib.no_drivable_path_reason(closed_loop, loop_info, out)
+    length = float(out.best_length) if success else math.inf
+    cost = length
+    if loop_info is not None:  # best_length is the robot cost; cost stays the preset's own
+        cost = base_cost if success else math.inf
+        length = path_cost(waypoints).length if success else math.inf
+    elif success and config.cost != "length":  # the colony's best_length is the cost it optimised
+        length = path_cost(waypoints).length
+    lattice = dict(lattice_length=length, lattice_waypoints=waypoints)
+    refined = None
+    if success and mode is not None:
+        report("refining the path (any-angle shortcut" + (", smooth pass)" if mode == "continuous" else ")"))
+        t = time.perf_counter()
+        refined = refine_path(problem, waypoints, continuous=mode == "continuous")
+        timing["refine_s"] = time.perf_counter() - t
+        if refined.method != "none":  # "none": the colony's path and its own (float32) length stay
+            waypoints, length = refined.xy, refined.length
+    optimal_cost = None if opt is None else (t_opt.cost if t_opt is not None else
+                                             c_opt.length if c_opt is not None else opt.length)
+    return PlanResult(success, reason, length, waypoints, None if opt is None else opt.length, opt, out, problem,
+                      params, config, int(seed), preset, timing, refined=refined, cost=cost,
+                      optimal_cost=optimal_cost, turn_optimum=t_opt, closed_loop=loop_info, **lattice)
+
+
+def plan(
+    map: maps_lib.OccupancyMap | str | None = None,
+    start=None,
+    goal=None,
+    *,
+    resolution_m: float | None = None,
+    spacing: int = 10,
+    radius: float = 150.0,
+    robot_radius: float | None = None,
+    contact: str = "forbidden",
+    nodes: str = "lattice",
+    cost: str = "length",
+    preset: str = "default",
+    seed: int = 0,
+    optimal: bool = False,
+    n_ants: int | None = None,
+    n_iters: int | None = None,
+    max_steps: int | None = None,
+    progress: Callable[[str], None] | None = None,
+    refine=False,
+    closed_loop=None,
+    **param_overrides,
+) -> PlanResult:
+    """Plans a path with a named preset.
+
+    Args:
+      map: an :class:`maps.OccupancyMap`, a file path, or None for the built-in thesis-like map.
+      start, goal: (x, y) pixels; default the thesis's (50, 50) and (250, 250) on the built-in
+        map (required for any other map).
+      resolution_m: metres per pixel (finite, > 0) for a map that carries no resolution of its
+        own (MovingAI ``.map``, 0/1 matrices, plain images, arrays): it replaces the loader's
+        stand-in (1 m per cell for ``.map`` and matrices, 2 cm per pixel for images). A ROS YAML
+        and the built-in map carry their own: a different value there is a ValueError, an equal
+        one is accepted. See :func:`with_resolution`.
+      spacing, radius: lattice spacing and reach radius, pixels.
+      robot_radius: pixels; default 20 cm in the map's resolution for the built-in map, maps
+        with a metric resolution (image, ROS) and any map given ``resolution_m``; 0 for grid
+        benchmarks (MovingAI, 0/1 matrices) without ``resolution_m`` (:func:`default_robot_radius`).
+      contact: the collision rule's contact convention: ``"forbidden"`` (default; a move may not
+        touch a blocked pixel's square) or ``"allowed"`` (the any-angle benchmarks' rule: touching
+        blocked squares' edges and corners is allowed, squeezing between two blocked squares is
+        not); see :func:`problem.build_problem`.
+      nodes: the node set: ``"lattice"`` (default), ``"connected"`` (extra nodes where the lattice
+        misses a narrow passage the free space has, e.g. one-cell doors at coarse spacing) or
+        ``"bridged"`` (also where the lattice's detours are long); see :func:`problem.build_problem`.
+      cost: the colony's objective: ``"length"`` (default), ``"clearance"`` (each move's length x
+        (1 + w_clear x the danger membership of its clearance); the ``safe`` preset's cost) or ``"turn"`` (length + w_turn x turn +
+        w_moves x moves, thesis future work 5.2.1; give ``w_turn=`` / ``w_moves=``; with
+        ``optimal`` the exact turn-aware optimum is computed too, within
+        :data:`turn_cost.DEFAULT_MAX_WORK`).
+      preset: ``thesis``, ``default``, ``safe``, ``acs1997`` or ``mmas`` (each in its ``cost`` version:
+        :func:`presets.get_preset`).
+      seed: integer >= 0.
+      optimal: also compute the exact lattice optimum (and the gap).
+      n_ants, n_iters, max_steps: override the preset's static settings (max_steps at most the
+        n_nodes - 1 moves a walk without revisits can make).
+      progress: ``f(text)`` told what is being done; a long colony run then reports every tenth
+        of its iterations (same results).
+      refine: refine the colony's best path after the run (:func:`refine.refine_path`): False
+        (default), ``"shortcut"`` (exact any-angle string pulling), ``"continuous"`` or True (the
+        shortcut, then the smooth optax pass, taken only when it passes the exact collision rule).
+        ``length`` and ``waypoints`` are then the refined path's; ``lattice_length`` and
+        ``lattice_waypoints`` keep the colony's; ``gap_percent`` stays the lattice path's.
+      closed_loop: None (default), or a :class:`closed_loop.ClosedLoop`: every iteration's ants'
+        paths are driven by that pure pursuit robot inside the colony, which ranks and deposits
+        for the robot's time to goal plus a clearance-margin penalty (a collision is never the
+        best); the walk is the preset's (``safe``: the clearance cost's). Not with ``cost="turn"``.
+        ``closed_loop`` in the result says what the robot did.
+      **param_overrides: any :class:`Params` field, e.g. ``alpha=2.0``.
+
+    Returns:
+      :class:`PlanResult`; ``timing`` holds ``load_s``, ``build_s``, ``preset_s``, ``optimum_s``
+      or ``reachability_s``, ``compile_s``, ``run_s``, ``refine_s`` (with ``refine``) and
+      ``total_s`` (seconds).
+    """
+    check_contact(contact, "plan", error=ProblemError)  # before the map is loaded
+    check_nodes(nodes, "plan")
+    check_refine(refine)
+    if cost not in COSTS:
+        raise ValueError(f"plan cost must be one of {', '.join(repr(c) for c in COSTS)}, got {cost!r}")
+    check_resolution(resolution_m, "plan")
+    if closed_loop is not None:
+
+        if not isinstance(closed_loop, ClosedLoop):
+            raise ValueError(f"plan closed_loop must be None or a closed_loop.ClosedLoop, got {type(closed_loop).__name__}")
+        if cost == "turn":
+            raise ValueError("the closed-loop colony walks under cost 'length' or 'clearance', not 'turn'")
+    report = progress or (lambda text: None)
+    t0 = time.perf_counter()
+    report("loading the map")
+    m, start, goal = load_plan_map(map, start, goal, resolution_m)
+    values = {}
+    for k, v in param_overrides.items():
+        try:
+            values[k] = float(v)
+        except (TypeError, ValueError):
+            raise ValueError(f"parameter {k} must be a number, got {v!r}") from None
+    Params().replace(**values)  # names and ranges, by Params' own checks, before the lattice is built
+    weighted = [k for k in ("w_turn", "w_moves") if values.get(k, 0.0) != 0.0]
+    if weighted and cost != "turn":
+        raise ValueError(f"{' and '.join(weighted)} {'act' if len(weighted) > 1 else 'acts'} only under the turn-aware cost: pass cost='turn' (--cost turn)")
+    if values.get("w_clear", 0.0) != 0.0 and not (cost == "clearance" or (preset == "safe" and cost == "length")):
+        raise ValueError("w_clear acts only under the clearance cost: pass cost='clearance' (--cost clearance) "
+                         "or preset='safe'")
+    if robot_radius is None:
+        robot_radius = default_robot_radius(m, metric=True if resolution_m is not None else None)
+    t1 = time.perf_counter()
+    report("building the lattice and the moves")
+    prob = build_problem(m, start, goal, spacing=spacing, radius=radius, robot_radius=robot_radius, contact=contact,
+                         nodes=nodes)
+    t2 = time.perf_counter()
+    pre = get_preset(preset, prob, cost=cost)
+    params = pre.params.replace(**values)
+    changes = {k: v for k, v in (("n_ants", n_ants), ("n_iters", n_iters), ("max_steps", max_steps)) if v is not None}
+    config = pre.config.replace(**changes)
+    t3 = time.perf_counter()
+    res = plan_problem(prob, params, config, seed=seed, optimal=optimal, preset=preset, progress=progress,
+                       refine=refine, closed_loop=closed_loop)
+    res.timing.update(load_s=t1 - t0, build_s=t2 - t1, preset_s=t3 - t2, total_s=time.perf_counter() - t0)
+    return res
+
+
+def plan_closed_loop(problem: Problem, params: Params | None = None, config: ColonyConfig | None = None, *,
+                     preset: str = "safe", loop: LoopParams = LoopParams(), seed: int = 0,
+                     horizon: int | None = None, dt: float = 0.1, mode: str = "matlab",
+                     integrator: str = "exact", optimal: bool = False, refine=False):
+    """Runs one closed-loop colony on a built problem (module docstring) -> :class:`planner.PlanResult`.
+
+    Args:
+      problem: :func:`problem.build_problem` (its map's resolution and robot radius; plan for
+        the robot that drives: ``robot_radius = loop.robot.footprint_radius_m / resolution``).
+      params, config: the base colony; default the ``preset``'s (``"safe"``: the clearance
+        cost's walk; ``"default"``: the length cost's).
+      loop, horizon, dt, mode, integrator: the robot inside the colony (:class:`ClosedLoop`).
+      seed, optimal, refine: as :func:`planner.plan_problem`.
+    Returns:
+      a :class:`planner.PlanResult` whose ``closed_loop`` dict has what the robot did
+      (:func:`run`); ``cost`` is the path's cost under ``config.cost``, ``colony.best_length``
+      the robot cost. No drivable path is a result (``success`` False, the reason).
+    """
+    pass
+
+    if not isinstance(problem, Problem):
+        raise ValueError(f"problem must be a fuzzy_acs_jax.Problem, got {type(problem).__name__}")
+    spec = ClosedLoop(loop, dt, mode, integrator, horizon)
+    if params is None or config is None:
+        pre = get_preset(preset, problem)
+        params = pre.params if params is None else params
+        config = pre.config if config is None else config
+    return plan_problem(problem, params, config, seed=seed, optimal=optimal, preset=f"{preset}+closed-loop",
+                        refine=refine, closed_loop=spec)
