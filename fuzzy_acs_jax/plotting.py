@@ -96,7 +96,7 @@ def plot_plan(result, path: str | None = None, *, dpi: int = 120):
     """One figure: map, inflated obstacles, pheromone trails, best path, optimum; convergence.
 
     Args:
-      result: a :class:`planner.PlanResult`.
+      result: a :class:`pipeline.PlanResult`.
       path: where to save a PNG (written to a temporary file and renamed), or None.
     Returns:
       the matplotlib Figure.

@@ -306,7 +306,7 @@ def _colony(nbr, step_len, goal_slot, eta, anchor, off_index, full_slot, extra_c
             done[a] = False
             ok[a] = False
             visited[a, start] = it
-        for t in range(n_steps):
+        for _ in range(n_steps):
             n_cross = 0
             any_active = False
             for a in range(n_ants):

@@ -5,7 +5,7 @@ over ants; each ant's choice vectorised over the current node's candidates only,
 ``tau^alpha * eta`` in float64 (kept as a table ``w`` and updated where tau changes, so the
 baseline pays no power per step). Nothing is shared with the code under test
 but the move table: the attractiveness terms are written again here from their formulas
-(NOTES.md 1.4, 1.5, attract.py's docstring), the local update is applied once per crossing ant
+(docs/thesis.md 1.4, 1.5, attract.py's docstring), the local update is applied once per crossing ant
 (not in the colony's closed form), and the MMAS limits are computed from the paper's formula.
 
 Same algorithm as :mod:`fuzzy_acs_jax.colony` (lockstep ants, the same update order), with its
@@ -81,7 +81,7 @@ def solve_numpy(problem: Problem, params: Params, config: ColonyConfig, seed: in
         raise ValueError("params and config must be a fuzzy_acs_jax.Params and ColonyConfig")
     if config.cost != "length":
         raise NotImplementedError("reference_numpy covers cost='length' only; the turn-aware colony is checked "
-                                  "against turn_cost.path_cost and turn_cost.turn_optimum (tests/test_goal_turn.py)")
+                                  "against graph.path_cost and exact.turn_optimum (tests/test_goal_turn.py)")
     if config.local_search != "none":
         raise ValueError("the NumPy reference has no local search; use local_search='none'")
     g = jax.device_get(problem.graph)

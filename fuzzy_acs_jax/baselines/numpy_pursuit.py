@@ -3,11 +3,11 @@
 * ``MatlabPurePursuit``: a line-by-line transcription of ``robotics.algs.internal.PurePursuitBase``
   (``stepInternal``, ``computeProjectionPoint``, ``getLookaheadPoint``, ``saturate``) and of
   ``closestPointOnLine`` and ``robotics.internal.wrapToPi``, in MATLAB's 1-based indexing, one
-  robot, one call per step (the shape of ``controllerPurePursuit``). NOTES.md section 2.
+  robot, one call per step (the shape of ``controllerPurePursuit``). docs/thesis.md section 2.
 * ``simulate_loop``: MATLAB's example loop (``while distanceToGoal > goalRadius``) around it,
   with ``differentialDriveKinematics`` ("VehicleSpeedHeadingRate") and forward Euler by default
   (``robotCurrentPose + vel * sampleTime``), optionally the exact arc and wheel limits so that it
-  is the same robot as ``fuzzy_acs_jax.rollout.rollout``.
+  is the same robot as ``fuzzy_acs_jax.pursuit.rollout``.
 * ``simulate_vectorized``: the same controller and loop vectorised across N robots with NumPy
   (padded paths, masks), until every robot is done or the horizon is reached.
 

@@ -123,7 +123,7 @@ def _load_waypoints(path):
 def _check_any_angle(path, m, contact) -> bool:
     """An any-angle (refined) path checked with the exact collision rule; True when it was.
 
-    ``follow`` itself checks such points with the same exact rule (``following.check_segments``
+    ``follow`` itself checks such points with the same exact rule (``pipeline.check_segments``
     snaps them to the 1/64 px grid), so this check only comes first, on the same inflated map and
     with the same contact convention, to name ``--allow-collisions`` in the error; ``follow`` is
     then told not to check again. Lattice paths and points off that grid return False: ``follow``

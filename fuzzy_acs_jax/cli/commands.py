@@ -43,17 +43,22 @@ from .study import _cmd_study
 __all__ = ["main"]
 
 
+#: plan()'s keywords (pipeline.PLAN_DEFAULTS) -> the parsed flag that sets each; contact, refine and
+#: progress are set apart, optimal by each command
+PLAN_FLAGS = {"resolution_m": "resolution", "spacing": "spacing", "radius": "radius", "robot_radius": "robot_radius",
+              "nodes": "nodes", "cost": "cost", "preset": "preset", "seed": "seed", "n_ants": "ants",
+              "n_iters": "iters", "max_steps": "max_steps"}
+
+
 def _planning_kwargs(args, progress: _Progress) -> dict:
-    """The keywords of ``planner.plan`` (and ``navigate``) from the shared planning options."""
-    kwargs = _parse_overrides(args.param)
-    return dict(resolution_m=args.resolution, spacing=args.spacing, radius=args.radius,
-                robot_radius=args.robot_radius, contact=args.contact or CONTACTS[0], nodes=args.nodes,
-                cost=args.cost, preset=args.preset, seed=args.seed, refine=args.refine or False,
-                n_ants=args.ants, n_iters=args.iters, max_steps=args.max_steps, progress=progress.stage, **kwargs)
+    """The keywords of ``pipeline.plan`` (and ``navigate``) from the shared planning options."""
+    kwargs = {name: getattr(args, flag) for name, flag in PLAN_FLAGS.items()}
+    kwargs.update(contact=args.contact or CONTACTS[0], refine=args.refine or False, progress=progress.stage)
+    return {**kwargs, **_parse_overrides(args.param)}
 
 
 def _plan_from_args(args, m, optimal: bool, progress: _Progress):
-    """``planner.plan`` with the planning options the subcommands share (m: the loaded MAP or None)."""
+    """``pipeline.plan`` with the planning options the subcommands share (m: the loaded MAP or None)."""
 
     kwargs = _planning_kwargs(args, progress)
     progress.stage("planning (building the lattice, compiling and running the colony)")

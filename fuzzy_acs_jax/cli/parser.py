@@ -5,6 +5,9 @@ import argparse
 import sys
 
 from .. import __version__
+from ..colony import COSTS, PRESETS
+from ..graph import NODE_SETS
+from ..pipeline import PLAN_DEFAULTS
 from ..util import help_text
 from .help import (
     _EXIT_CODES,
@@ -114,16 +117,20 @@ def _version() -> str:
     return f"fuzzy-acs {__version__} (jax {jax_v}, Python {sys.version.split()[0]})"
 
 
+#: the planning options' defaults: plan()'s signature is their one declaration
+_D = PLAN_DEFAULTS
+
+
 def _add_planning_args(p):
     p.add_argument("map", nargs="?", metavar="MAP", help="map file (default: the built-in 379 x 275 px thesis-like map)")
     p.add_argument("--start", nargs=2, type=int, metavar=("X", "Y"),
                    help="start pixel, x = column, y = row (default on the built-in map: 50 50)")
     p.add_argument("--goal", nargs=2, type=int, metavar=("X", "Y"),
                    help="goal pixel, x = column, y = row (default on the built-in map: 250 250)")
-    p.add_argument("--spacing", type=_positive_int("--spacing"), default=10,
-                   help="lattice spacing in px, >= 1 (default 10)")
-    p.add_argument("--radius", type=_number("--radius"), default=150.0,
-                   help="reach radius of one move in px, >= spacing (default 150)")
+    p.add_argument("--spacing", type=_positive_int("--spacing"), default=_D["spacing"],
+                   help=f"lattice spacing in px, >= 1 (default {_D['spacing']})")
+    p.add_argument("--radius", type=_number("--radius"), default=_D["radius"],
+                   help=f"reach radius of one move in px, >= spacing (default {_D['radius']:g})")
     p.add_argument("--resolution", type=_resolution, default=None, metavar="M",
                    help="metres per pixel, > 0, for maps that carry none: MovingAI .map and matrix maps (else 1 m "
                         "per cell), plain images (else 0.02 m per pixel); a ROS YAML and the built-in map carry "
@@ -140,12 +147,12 @@ def _add_planning_args(p):
                         "touching ones or run along an edge two share. follow checks the path with the "
                         "convention it was planned with (with --waypoints: the plan file's; 'forbidden' for a "
                         "file that names none)")
-    p.add_argument("--nodes", choices=("lattice", "connected", "bridged"), default="lattice",
+    p.add_argument("--nodes", choices=NODE_SETS, default=_D["nodes"],
                    help="node set: 'lattice' (default: the free lattice points, start and goal); 'connected': "
                         "plus the fewest extra nodes that join the lattice wherever the free space is joined "
                         "(one-cell doors at coarse spacing); 'bridged': plus nodes where the lattice's detours are "
                         "long (shorter paths, more nodes). Extra nodes use the same collision rule")
-    p.add_argument("--cost", choices=("length", "turn", "clearance"), default="length",
+    p.add_argument("--cost", choices=COSTS, default=_D["cost"],
                    help="what the colony minimises: 'length' (default, px); 'clearance': each move's length x "
                         "(1 + w_clear x the fuzzy danger membership of its own clearance, d_sc / d_sa), the 'safe' "
                         "preset's cost (--param w_clear=W); or 'turn': length + w_turn x (sum of "
@@ -155,7 +162,7 @@ def _add_planning_args(p):
     p.add_argument("--threshold", type=_fraction("--threshold"), default=0.5,
                    help="image maps only (PNG/PGM/BMP; ignored for YAML, .map and matrix maps): a pixel darker "
                         "than this fraction of white is an obstacle, in (0, 1] (default 0.5)")
-    p.add_argument("--preset", default="default", choices=("thesis", "default", "safe", "acs1997", "mmas"),
+    p.add_argument("--preset", default=_D["preset"], choices=PRESETS,
                    help="named settings (default: default; safe: the default under the clearance cost)")
     p.add_argument("--ants", type=_positive_int("--ants"), help="ants per iteration, >= 1 (preset: 10)")
     p.add_argument("--iters", type=_positive_int("--iters"), help="iterations, >= 1 (preset: 100)")
@@ -163,7 +170,8 @@ def _add_planning_args(p):
                                                 " (a path never needs more moves than the lattice has nodes)"),
                    help=f"waypoint cap: moves per ant, 1 to {MAX_STEPS_LIMIT} (preset rule: max(10, 2h + 2), "
                         "max(10, 4h + 4) with --cost turn; thesis: 10)")
-    p.add_argument("--seed", type=_seed, default=0, help="random seed, integer in [0, 2**32) (default 0)")
+    p.add_argument("--seed", type=_seed, default=_D["seed"],
+                   help=f"random seed, integer in [0, 2**32) (default {_D['seed']})")
     p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                    help="override a colony parameter, e.g. --param alpha=2 --param q0=0.5 (repeatable)")
     p.add_argument("--refine", nargs="?", const="continuous", choices=REFINE_CHOICES, default=None,

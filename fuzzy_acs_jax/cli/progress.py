@@ -15,7 +15,7 @@ class _Progress:
     On a terminal one status line is rewritten every second and erased when done; otherwise (a
     log) a line is printed every ``every`` s.
 
-    ``stage(text)`` names what is being done; ``planner.plan`` calls it (its ``progress``
+    ``stage(text)`` names what is being done; ``pipeline.plan`` calls it (its ``progress``
     callback), and a long colony run reports its iterations through it.
     """
 

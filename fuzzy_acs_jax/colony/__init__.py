@@ -47,6 +47,15 @@ from .presets import PRESETS, Preset, default_max_steps, get_preset
 from .types import ColonyResult, ColonyState, IterationMetrics
 from .walk import roulette
 
-__all__ = ["BACKTRACK_BUDGET", "BestPath", "COSTS", "ColonyConfig", "ColonyResult", "ColonyState", "DEAD_ENDS", "EVAPORATION", "GLOBAL_UPDATES", "GOAL_FORMS", "GOAL_METRICS", "IterationMetrics", "LOCAL_SEARCH", "LOG_EVAP_FLOOR", "MEMBERSHIPS", "PARAM_RANGES", "POLAR_MODES", "PRESETS", "Params", "Pheromone", "Preset", "RENORM_EVERY", "VARIANTS", "check_problem_fits", "check_seed", "default_max_steps", "drop_pass", "edge_cost", "eta_fuzzy", "eta_goal", "eta_polar", "eta_power", "get_preset", "global_update", "goal_h", "init", "init_pheromone", "local_update", "log_eta", "log_eta_goal", "make_solver", "membership", "mmas_limits", "move_pass", "polar_density", "renormalise", "result", "roulette", "run", "run_colony", "solve", "step", "true_tau"]
+__all__ = [
+    "BACKTRACK_BUDGET", "BestPath", "COSTS", "ColonyConfig", "ColonyResult", "ColonyState", "DEAD_ENDS",
+    "EVAPORATION", "GLOBAL_UPDATES", "GOAL_FORMS", "GOAL_METRICS", "IterationMetrics", "LOCAL_SEARCH",
+    "LOG_EVAP_FLOOR", "MEMBERSHIPS", "PARAM_RANGES", "POLAR_MODES", "PRESETS", "Params", "Pheromone", "Preset",
+    "RENORM_EVERY", "VARIANTS", "check_problem_fits", "check_seed", "default_max_steps", "drop_pass", "edge_cost",
+    "eta_fuzzy", "eta_goal", "eta_polar", "eta_power", "get_preset", "global_update", "goal_h", "init",
+    "init_pheromone", "local_update", "log_eta", "log_eta_goal", "make_solver", "membership", "mmas_limits",
+    "move_pass", "polar_density", "renormalise", "result", "roulette", "run", "run_colony", "solve", "step",
+    "true_tau"
+]
 
 __getattr__ = compat.forward("colony")  # the private names of 0.1's flat module, for one release, with a warning

@@ -1,6 +1,6 @@
 """The Ant Colony System as ``init`` / ``step`` (evosax / gymnax shape) and ``solve`` = init + scan.
 
-NOTES.md section 1.6 (thesis sections 2.9, 3.3; Dorigo & Gambardella 1997). Each iteration
+docs/thesis.md section 1.6 (thesis sections 2.9, 3.3; Dorigo & Gambardella 1997). Each iteration
 (:func:`step`): all ants walk in lockstep from the start; at each step an ant draws q ~ U[0, 1)
 and, if q < q0, exploits (the feasible unvisited candidate with the largest ``tau^alpha eta``),
 otherwise explores (roulette wheel, ``p_ij = tau_ij^alpha eta_ij / sum_k tau_ik^alpha eta_ik``);
@@ -8,7 +8,7 @@ it never revisits a node of its own path. The local update applies per step, the
 search, then the variant's global update (:mod:`fuzzy_acs_jax.updates`). An ant stops at the
 goal, at a dead end, or after ``max_steps`` moves; one that did not reach the goal costs +inf
 (the thesis's "very large cost"). With ``goal_when_visible`` an ant takes the goal as soon as it
-is a feasible candidate (NOTES.md section 3). With ``dead_end="backtrack"`` an ant at a dead end
+is a feasible candidate (docs/thesis.md section 3). With ``dead_end="backtrack"`` an ant at a dead end
 steps back instead (a depth-first search with dead-end marking, :func:`_walk_backtrack`). With
 ``cost="turn"`` the colony optimises the turn-aware cost of the thesis's future work 5.2.1
 (:mod:`turn_cost`): each ant knows its incoming heading (:func:`_turn_penalty`).
@@ -21,7 +21,7 @@ steps back instead (a depth-first search with dead-end marking, :func:`_walk_bac
 The fuzzy term enters through eta (``1 - mu``), so the thesis's "mu_j = 0" exploitation rule is
 the eta_floor = 0 case: a point with mu = 1 has eta 0 and is never chosen, except the goal under
 ``goal_when_visible`` (the goal is where the robot must go, whatever its clearance). Design notes (the log
-domain, the two-level roulette, the walk loop, the batch layout) are in docs/DESIGN.md.
+domain, the two-level roulette, the walk loop, the batch layout) are in docs/design/colony.md.
 """
 from __future__ import annotations
 
@@ -34,6 +34,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..graph import MoveGraph, Problem, path_cost_jnp, paths
+from ..util import check_type
 from . import attract, local_search
 from . import pheromone as updates
 from .params import ColonyConfig, Params
@@ -92,7 +93,7 @@ def step(graph: MoveGraph, params: Params, state: ColonyState, config: ColonyCon
         nodes = jax.vmap(lambda p, o: local_search.local_search(cg, p, o, config, params.w_turn))(nodes, w.ok)
         slots = jax.vmap(lambda p: paths.slots_of(cg, p))(nodes)
         length = jax.vmap(lambda p, s: paths.path_length(cg.step_len, p, s))(nodes, slots)
-    if config.cost == "turn":  # the same definition as turn_cost.path_cost and turn_optimum
+    if config.cost == "turn":  # the same definition as graph.path_cost and turn_optimum
         length = jax.vmap(lambda p, s: path_cost_jnp(graph, p, params.w_turn, params.w_moves, s).cost)(nodes, slots)
     cost = jnp.where(w.ok, length, jnp.inf)                       # [A]
     aux = None
@@ -177,8 +178,7 @@ def make_solver(config: ColonyConfig, *, batched: bool = False) -> Callable:
     CPU; see the README for the claim's scope); the graph may be one per colony (leading axis
     B on every field). The same config returns the same function.
     """
-    if not isinstance(config, ColonyConfig):
-        raise ValueError(f"config must be a fuzzy_acs_jax.ColonyConfig, got {type(config).__name__}")
+    check_type(config, ColonyConfig, "config must be a fuzzy_acs_jax.ColonyConfig")
     return _jitted(config, bool(batched))
 
 
@@ -204,8 +204,7 @@ def solve(graph: MoveGraph, params: Params, key, config: ColonyConfig) -> Colony
 
 def _check_config(graph: MoveGraph, config: ColonyConfig):
     """Static checks against the graph's shapes (at trace time, before anything compiles)."""
-    if not isinstance(config, ColonyConfig):
-        raise ValueError(f"config must be a fuzzy_acs_jax.ColonyConfig, got {type(config).__name__}")
+    check_type(config, ColonyConfig, "config must be a fuzzy_acs_jax.ColonyConfig")
     check_problem_fits(graph.n_nodes, config)
 
 
@@ -225,9 +224,7 @@ def check_seed(seed) -> int:
 
 def run_colony(problem: Problem, params: Params, config: ColonyConfig, seed: int = 0) -> ColonyResult:
     """Checks its inputs, then runs one colony with ``jax.random.key(seed)``; results on the host."""
-    if not isinstance(problem, Problem):
-        raise ValueError(f"problem must be a fuzzy_acs_jax.Problem (see build_problem), got {type(problem).__name__}")
-    if not isinstance(params, Params):
-        raise ValueError(f"params must be a fuzzy_acs_jax.Params, got {type(params).__name__}")
+    check_type(problem, Problem, "problem must be a fuzzy_acs_jax.Problem (see build_problem)")
+    check_type(params, Params, "params must be a fuzzy_acs_jax.Params")
     seed = check_seed(seed)
     return jax.device_get(solve(problem.graph, params, jax.random.key(seed), config))

@@ -4,7 +4,7 @@ All terms live on the compact move layout ``[n_nodes, K]`` of :class:`problem.Mo
 kept apart, so their exponents beta1, beta2, beta3 stay swept parameters. The colony takes
 ``log eta = beta1 log eta_fuzzy + beta2 log eta_polar + beta3 log eta_goal`` once per colony.
 
-* Fuzzy environment model (thesis section 2.x after Zeng, Yang & Xu 2009; NOTES.md sections 1.4
+* Fuzzy environment model (thesis section 2.x after Zeng, Yang & Xu 2009; docs/thesis.md sections 1.4
   and 3). ``d`` is the target node's robot clearance (distance to the nearest obstacle pixel
   centre minus the robot radius). Danger membership:
 
@@ -132,7 +132,7 @@ def eta_goal(graph: MoveGraph, metric: str = "euclidean", form: str = "ratio"):
 def edge_cost(graph: MoveGraph, params: Params, config: ColonyConfig):
     """f32[n, K]: what each move costs under ``config.cost``: its length, or under ``"clearance"``
     ``l x (1 + w_clear x mu(seg_clear))`` (issue 9): the thesis's danger membership (section 2.x,
-    NOTES.md 1.4; ``polar_mean`` uses the linear shape here) of the move's own clearance, the
+    docs/thesis.md 1.4; ``polar_mean`` uses the linear shape here) of the move's own clearance, the
     smallest over the pixels its segment touches, so a move that grazes an obstacle pays even when
     both its ends are clear. 0 on padding. (``"turn"`` is not a sum over moves: see turn_cost.)"""
     if config.cost != "clearance":

@@ -49,7 +49,7 @@ _HI_OPEN = {"mmas_p_best"}  # p_best = 1 would make tau_min 0: the open interval
 class Params:
     """Colony hyper-parameters; each field a float (or an array of them in a sweep).
 
-    Attributes (NOTES.md sections 1.4-1.6, 2, 3):
+    Attributes (docs/thesis.md sections 1.4-1.6, 2, 3):
       alpha: pheromone exponent (>= 0).
       beta1: fuzzy attractiveness exponent (>= 0).
       beta2: polar histogram attractiveness exponent (>= 0).
@@ -135,11 +135,11 @@ class ColonyConfig:
       n_iters: iterations (> 0).
       max_steps: waypoint cap: an ant that has not reached the goal after this many moves stops
         and costs +inf (thesis: 10).
-      variant: ``"thesis"`` (ACS as NOTES.md section 1.6 states it: local update per step, then
+      variant: ``"thesis"`` (ACS as docs/thesis.md section 1.6 states it: local update per step, then
         evaporation of every edge and the c1 / c2 deposit on the iteration-best and global-best
         paths), ``"acs1997"`` (Dorigo & Gambardella 1997: local update with xi, global update on
         the best-so-far path's edges only) or ``"mmas"`` (MAX-MIN AS, Stuetzle & Hoos 2000).
-      membership: fuzzy shape, ``"linear"`` (NOTES.md section 3 reconstruction), ``"sigmoid"`` or
+      membership: fuzzy shape, ``"linear"`` (docs/thesis.md section 3 reconstruction), ``"sigmoid"`` or
         ``"polar_mean"`` (the mean membership over the target's polar rays).
       polar: ``"band_pod"`` (band weight x (1 - POD)), ``"band"`` or ``"pod"``.
       goal_metric: h(j) of the goal term: ``"euclidean"``, ``"wavefront"`` or ``"graph"`` (the
@@ -150,7 +150,7 @@ class ColonyConfig:
         discriminates as sharply far from the goal as near it, where the ratio form flattens out
         on large maps).
       goal_when_visible: take the goal as soon as it is a feasible candidate (the thesis preset;
-        NOTES.md section 3 "reaching the goal").
+        docs/thesis.md section 3 "reaching the goal").
       local_search: ``"none"`` or ``"drop_move"`` (drop a waypoint when the shortcut is feasible,
         move a waypoint to a neighbouring lattice node when that is shorter), applied to every
         ant's path before the global update, as ACS pairs with 2-opt / 3-opt.
@@ -168,7 +168,7 @@ class ColonyConfig:
       dead_end: what an ant with no unvisited feasible candidate does: ``"stop"`` (the thesis:
         it stops and costs +inf) or ``"backtrack"`` (it steps back to the previous node of its
         path, popping the last waypoint and its length; the dead end stays visited, so it is
-        never entered again: a randomised depth-first search, see colony.py and docs/DESIGN.md
+        never entered again: a randomised depth-first search, see colony.walk and docs/design/colony.md
         "Dead ends").
       cost: what a path costs, the colony's objective: ``"length"`` (pixels; the thesis) or
         ``"turn"``, the turn-aware cost of the thesis's future work 5.2.1, ``length + w_turn x

@@ -1,6 +1,6 @@
 """The pheromone table and its updates: the ACS local update and the global updates by variant.
 
-NOTES.md section 1.6 (thesis sections 2.9, 3.3; Dorigo & Gambardella 1997; Stuetzle & Hoos 2000):
+docs/thesis.md section 1.6 (thesis sections 2.9, 3.3; Dorigo & Gambardella 1997; Stuetzle & Hoos 2000):
 
 * local update when an ant crosses (i, j): ``tau_ij <- (1 - xi) tau_ij + xi tau0``;
 * ``thesis``: evaporation of every edge ``tau <- (1 - rho) tau`` (eq. 2.18), then the deposit
@@ -131,7 +131,7 @@ def renormalise(ph: Pheromone, alpha) -> Pheromone:
 
 
 def thesis_update(ph, ib: BestPath, gb: BestPath, params: Params, log_eta, graph, config: ColonyConfig):
-    """Evaporation of every edge (eq. 2.18), then the c1 / c2 deposits (NOTES.md section 3 order)."""
+    """Evaporation of every edge (eq. 2.18), then the c1 / c2 deposits (docs/thesis.md section 3 order)."""
     a = params.alpha
     ph = _evaporate_all(ph, _log1m(params.rho), a, config.evaporation == "lazy")
     base = jnp.log(params.rho) + jnp.log(params.deposit_q)  # no underflow of the product
@@ -155,7 +155,7 @@ def mmas_limits(params: Params, gb_length, n_moves, avg_choices):
     ``tau_max = Q / (rho L_gb)``; ``tau_min = tau_max (1 - p_dec) / ((avg - 1) p_dec)`` with
     ``p_dec = p_best^(1 / n)``, n the number of decisions (moves of the best path) and avg the
     mean number of choices per decision (the paper's n / 2 for the TSP; here the mean number of
-    feasible moves per node). This is the paper's formula; NOTES.md section 2 writes the
+    feasible moves per node). This is the paper's formula; docs/thesis.md section 2 writes the
     denominator ``p_dec (avg + 1) / 2``, which is not the paper's, so it is not used. With
     avg <= 2 the denominator is taken as p_dec (at most one other choice per decision).
     tau_min is capped at tau_max. Returns (log tau_min, log tau_max).

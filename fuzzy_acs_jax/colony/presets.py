@@ -60,13 +60,13 @@ def get_preset(name: str, problem: Problem | None = None, cost: str = "length") 
     and random-64-64-20 and a built-in query (60, 240) -> (300, 60), seeds 1000 .. 1015, apart
     from quality.py's turn rows). Set the weights with ``params.replace(w_turn=..., w_moves=...)``.
 
-    * ``thesis``: NOTES.md section 1.7 and 3: 10 ants, 100 iterations, rho = 0.05, alpha = 2,
+    * ``thesis``: docs/thesis.md section 1.7 and 3: 10 ants, 100 iterations, rho = 0.05, alpha = 2,
       beta1 = beta2 = 1, tau0 = 1 (the appendix code), local update with rho (xi = rho),
       c1 = c2 = 0.5 (silent in the thesis), eta_fuzzy = 1 - mu with no floor, q0 = 0.9 (the ACS
       value of the cited paper; the thesis gives none), literal deposit 1 / L (Q = 1), cap 10, the
       goal taken when visible, no goal term, no local search. The literal deposit with tau0 = 1
       puts the best trail *below* tau0, so evaporation and local updates, not the deposit, steer
-      the colony; kept literal because that is what the thesis's formulas say (NOTES.md section 3
+      the colony; kept literal because that is what the thesis's formulas say (docs/thesis.md section 3
       "deposit scale").
     * ``default``: chosen by ``experiments/tune_default.py`` on its tuning set (the built-in map,
       the shared benchmark maps and generated 512 x 512 random maps, seeds and queries apart from
@@ -123,7 +123,7 @@ def _preset(name: str, problem: Problem | None, cost: str) -> Preset:
                         c1=0.5, c2=0.5, deposit_q=1.0, eta_floor=0.0)
         config = ColonyConfig(n_ants=10, n_iters=100, max_steps=_fit(10, problem), variant="thesis", membership="linear",
                               polar="band_pod", goal_when_visible=True, local_search="none")
-        return Preset(name, params, config, "the thesis's settings (NOTES.md 1.7, 3)")
+        return Preset(name, params, config, "the thesis's settings (docs/thesis.md 1.7, 3)")
     if problem is None:
         raise ValueError(f"preset {name!r} depends on the problem: pass problem=")
     length = max(problem.straight_line(), 1.0)

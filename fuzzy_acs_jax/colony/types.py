@@ -40,7 +40,7 @@ class ColonyResult(NamedTuple):
       best_nodes: i32[S + 1] best path, start first, -1 padded.
       best_xy: f32[S + 1, 2] its pixel coordinates (x, y), -1 padded.
       best_length: f32[] the best path's cost: pixels, or under ``config.cost == "turn"`` the
-        turn-aware cost (:func:`turn_cost.path_cost` gives its length and turn), under
+        turn-aware cost (:func:`graph.path_cost` gives its length and turn), under
         ``"clearance"`` the sum of :func:`attract.edge_cost`; +inf when no ant reached the goal.
       success: bool[].
       n_moves: i32[] moves of the best path.

@@ -91,7 +91,7 @@ def roulette(weights, u, block: int):
 
 
 def choose(key, log_w_row, allowed, goal_slot, q0, config: ColonyConfig):
-    """One ant's next slot: the ACS state transition rule (NOTES.md 1.6) in the log domain.
+    """One ant's next slot: the ACS state transition rule (docs/thesis.md 1.6) in the log domain.
 
     With ``config.goal_when_visible`` a goal in reach is taken whatever its weight (even eta = 0).
 
@@ -240,7 +240,7 @@ def _walk_backtrack(graph: MoveGraph, params: Params, log_eta, config: ColonyCon
     step t). If it has a candidate it moves forward (depth + 1, the local update applies). If it
     has none it pops: back to the previous node of its path, the last waypoint, slot and length
     removed (the length is restored from ``cum``, so it stays the path-order sum from 0, bit for
-    bit what :func:`local_search.path_length` gives); the dead end stays visited, so no ant ever
+    bit what :func:`graph.path_length` gives); the dead end stays visited, so no ant ever
     enters a node twice. No local update on a pop: it is not a move of the move graph (the
     reverse edge may not even be one) and not a choice; the popped forward move keeps the
     update it got when it was made. The cap: at depth max_steps - 1 only the goal is a
@@ -249,7 +249,7 @@ def _walk_backtrack(graph: MoveGraph, params: Params, log_eta, config: ColonyCon
     An ant is done when it reaches the goal, when it is stuck at the start (its depth-first
     search is exhausted), or after ``config.walk_budget`` steps; only arrivals have a finite cost.
 
-    The stored path (nodes, slots) is the final, popped path, -1 padded. Docs/DESIGN.md "Dead
+    The stored path (nodes, slots) is the final, popped path, -1 padded. docs/design/colony.md "Dead
     ends" states when an ant can still fail.
 
     This is depth-first search with a visited set (Tarjan 1972, "Depth-first search and linear

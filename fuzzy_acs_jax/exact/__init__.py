@@ -14,4 +14,8 @@ from .refine import (
 )
 from .turn_aware import DEFAULT_MAX_WORK, TurnOptimumResult, check_size, turn_optimum
 
-__all__ = ["DEFAULT_MAX_WORK", "METHODS", "OptimumResult", "RefineResult", "TurnOptimumResult", "check_path", "check_size", "convex_corners", "optimal_path", "path_feasible", "path_length", "refine_path", "shortcut", "shortest_distances", "smooth", "turn_optimum"]
+__all__ = [
+    "DEFAULT_MAX_WORK", "METHODS", "OptimumResult", "RefineResult", "TurnOptimumResult", "check_path",
+    "check_size", "convex_corners", "optimal_path", "path_feasible", "path_length", "refine_path", "shortcut",
+    "shortest_distances", "smooth", "turn_optimum"
+]

@@ -1,6 +1,6 @@
 """The exact optimum on the colony's own graph: same feasible moves, same move lengths.
 
-The thesis (NOTES.md section 1.7) could only compare the colony with a hand-made plan; here
+The thesis (docs/thesis.md section 1.7) could only compare the colony with a hand-made plan; here
 every result can say how far it is from the true lattice optimum.
 
 Method: a min-plus (Bellman-Ford) relaxation on the compact move table, as one XLA program:

@@ -24,7 +24,7 @@ Grastien, Oz and Aksakalli, JAIR 56, 2016, computes it exactly on grids). Two st
    segment passes the exact collision rule and it is not longer than the input path; else the
    shortcut path is the result (``method`` says which).
 
-**Exactness.** Visibility is the project's own collision rule (:func:`geometry.segments_feasible`,
+**Exactness.** Visibility is the project's own collision rule (:func:`graph.segments_feasible`,
 the same rule as the lattice moves, for either contact convention), decided exactly on points
 that are multiples of ``1 / geometry.EXACT_SCALE`` px: every point the refinement makes is rounded
 to that grid before it is tested, and JSON files (6 decimals) hold such points exactly.
@@ -59,7 +59,7 @@ class RefineResult(NamedTuple):
     Attributes:
       xy: f64 [m, 2] the final path, start first, goal last.
       length: its length, px (never above ``lattice_length``).
-      lattice_xy: f64 [k, 2] the input path (the colony's lattice path in :func:`planner.plan`).
+      lattice_xy: f64 [k, 2] the input path (the colony's lattice path in :func:`pipeline.plan`).
       lattice_length: its length, px.
       method: ``"continuous"`` (the smooth pass was accepted), ``"shortcut"`` (the string-pulled
         path) or ``"none"`` (nothing shorter was found: ``xy`` is the input).
@@ -224,7 +224,7 @@ def _candidates(problem, xy: np.ndarray, step: float | None, near: float, corner
 def _shortest_chain(problem, pts: np.ndarray, vert: np.ndarray):
     """The shortest chain pts[0] -> pts[-1] of mutually visible candidates in order.
 
-    Visibility of every ordered pair goes through one :func:`geometry.segments_feasible` call;
+    Visibility of every ordered pair goes through one :func:`graph.segments_feasible` call;
     the consecutive path vertices ``pts[vert]`` are joined whatever it says (their segments
     passed the rule already), so the input path is one of the chains. Returns the chain's point
     indices (int [k]).
@@ -255,7 +255,7 @@ def shortcut(problem, xy, *, step: float = 1.0, near: float | None = None, corne
     """String pulling with the exact rule: the shortest chain of mutually visible candidates.
 
     Args:
-      problem: a :class:`problem.Problem` (its ``inflated`` map, ``distance``, ``robot_radius``
+      problem: a :class:`graph.Problem` (its ``inflated`` map, ``distance``, ``robot_radius``
         and ``contact``).
       xy: f [m, 2] a collision-free path (pixels on the 1/EXACT_SCALE grid), start first.
       step: candidates every <= ``step`` px along each segment (px > 0; None: none), in the first
@@ -398,7 +398,7 @@ def refine_path(problem, xy, *, continuous: bool = True, step: float = 1.0, near
     """Shortens a collision-free path with the exact rule, then (optionally) smooths it.
 
     Args:
-      problem: the :class:`problem.Problem` the path was planned on (map, inflation, contact).
+      problem: the :class:`graph.Problem` the path was planned on (map, inflation, contact).
       xy: f [m, 2] (x, y) pixels, start first, goal last, every segment collision-free, every
         point a multiple of 1/EXACT_SCALE px (lattice points and this function's outputs are).
       continuous: run the smooth pass after the shortcut (:func:`smooth`).

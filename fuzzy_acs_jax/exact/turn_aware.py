@@ -11,7 +11,7 @@ and ``w_turn`` is pixels per radian. The first move has no turn (there is no ini
 the arrival heading at the goal is free. The colony and the tests share this one definition:
 :func:`path_cost` (host, NumPy float64, any polyline) and :func:`path_cost_jnp` (traceable, float32,
 a -1 padded node path on a :class:`MoveGraph`, summed in path order like
-:func:`local_search.path_length`).
+:func:`graph.path_length`).
 
 The exact optimum, :func:`turn_optimum`. The cost of a move depends on the previous move, so the
 node graph is lifted to *edge states* ``(i, s)`` = "arrived at ``nbr[i, s]`` by move ``(i, s)``".

@@ -19,4 +19,10 @@ from .geometry import (
 from .paths import PathCost, abs_turn, check_weights, move_theta, path_cost, path_cost_jnp, path_length, slots_of
 from .types import NODE_SETS, MoveGraph, Problem, ProblemError
 
-__all__ = ["CONTACTS", "EXACT_SCALE", "MoveGraph", "NODE_SETS", "PathCost", "Problem", "ProblemError", "ROUNDINGS", "abs_turn", "bucket_shape", "build_problem", "check_contact", "check_nodes", "check_weights", "fewest_moves", "free_components", "graph_shape", "hops_from", "move_theta", "pad_graph", "path_cost", "path_cost_jnp", "path_length", "round_shape", "segment_cells", "segment_contacts", "segment_corners", "segment_feasible", "segments_feasible", "slots_of", "stack_graphs", "stencil_offsets", "wavefront"]
+__all__ = [
+    "CONTACTS", "EXACT_SCALE", "MoveGraph", "NODE_SETS", "PathCost", "Problem", "ProblemError", "ROUNDINGS",
+    "abs_turn", "bucket_shape", "build_problem", "check_contact", "check_nodes", "check_weights", "fewest_moves",
+    "free_components", "graph_shape", "hops_from", "move_theta", "pad_graph", "path_cost", "path_cost_jnp",
+    "path_length", "round_shape", "segment_cells", "segment_contacts", "segment_corners", "segment_feasible",
+    "segments_feasible", "slots_of", "stack_graphs", "stencil_offsets", "wavefront"
+]

@@ -2,7 +2,7 @@
 
 Stage 2 of the pipeline (map -> problem -> colony -> result), built once per map, start and goal
 on the host (NumPy), then handed to the colony as a :class:`MoveGraph` pytree of device arrays.
-Thesis, NOTES.md sections 1.2-1.3 (lattice, reachability) and 1.5 (polar histogram rays).
+Thesis, docs/thesis.md sections 1.2-1.3 (lattice, reachability) and 1.5 (polar histogram rays).
 
 Nodes are the free lattice points, then an off-lattice start and goal, then (``nodes=
 "connected"``, :data:`NODE_SETS`) a few off-lattice *extra* nodes where the lattice misses a
@@ -11,7 +11,7 @@ column per extra node, tested with the collision rule of
 :mod:`geometry` (a move is feasible iff every pixel whose closed square its segment touches is
 inside the map and free in the inflated map; with ``contact="allowed"`` the any-angle benchmarks'
 rule, which lets it touch blocked squares' edges and corners), then packed into the compact table
-``[n_nodes, K]`` every colony array uses. Design and history: ``docs/DESIGN.md ("The planning problem")``.
+``[n_nodes, K]`` every colony array uses. Design and history: ``docs/design/graph.md``.
 """
 from __future__ import annotations
 
@@ -55,7 +55,7 @@ def build_problem(
         ``"allowed"``: the GPPC any-angle benchmarks' rule (Anya, Theta*): a move may touch blocked
         squares' edges and corners, but not cross a blocked square's interior, pass between two
         diagonally touching blocked squares, or run along an edge they share
-        (``docs/DESIGN.md``, "Contact conventions").
+        (``docs/design/graph.md``, "Contact conventions").
       nodes: the node set (:data:`NODE_SETS`). ``"lattice"`` (default): the free lattice points,
         and the start and goal when they are off the lattice. ``"connected"``: those plus extra
         off-lattice nodes where the lattice misses a narrow passage (a one-cell door at spacing

@@ -4,7 +4,7 @@ from __future__ import annotations
 import math
 
 from .. import maps as maps_lib
-from ..util import check_int, check_range
+from ..util import check_int, check_range, check_type
 from .geometry import check_contact
 from .types import NODE_SETS, ProblemError
 
@@ -18,7 +18,7 @@ _OWNER = "build_problem"
 
 
 def _real(name: str, value, lo=None, hi=None, lo_open=False) -> float:
-    """``value`` as a float, finite and in the range (:func:`validation.check_range`)."""
+    """``value`` as a float, finite and in the range (:func:`util.check_range`)."""
     try:
         v = float(value)
     except (TypeError, ValueError):
@@ -40,8 +40,8 @@ def _check_settings(occupancy, spacing, radius, robot_radius, n_rays, ray_range,
     float, int, float), the default ray range filled in."""
     check_contact(contact, _OWNER, error=ProblemError)
     check_nodes(nodes, _OWNER, error=ProblemError)
-    if not isinstance(occupancy, maps_lib.OccupancyMap):
-        raise ProblemError(f"occupancy must be an OccupancyMap (see fuzzy_acs_jax.maps), got {type(occupancy)}")
+    check_type(occupancy, maps_lib.OccupancyMap, "occupancy must be an OccupancyMap (see fuzzy_acs_jax.maps)",
+               error=ProblemError)
     spacing = check_int(_OWNER, "spacing", spacing, lo=1, error=ProblemError)
     radius = _real("radius", radius, lo=0, lo_open=True)
     if radius < spacing:

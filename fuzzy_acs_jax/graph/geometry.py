@@ -1,14 +1,14 @@
 """Lattice geometry of the planning problem: the move stencil, the collision rule and the rays.
 
-Host-side NumPy (and one jitted ray caster) used by :func:`problem.build_problem`. Thesis,
-NOTES.md section 1.3: a candidate must be joined to the current point by a straight line that
+Host-side NumPy (and one jitted ray caster) used by :func:`graph.build_problem`. Thesis,
+docs/thesis.md section 1.3: a candidate must be joined to the current point by a straight line that
 crosses no obstacle; section 1.5: the polar histogram needs the obstacle distance per direction.
 
 **Collision rule.** A move p -> q (integer pixels) is feasible iff every pixel whose *closed*
 unit square the segment touches is inside the map and free in the inflated map (touching a
 corner or an edge counts). The rule depends on q - p only, so the touched pixels are computed
 once per offset (:func:`segment_cells`, exact integers) and tested for many sources with one
-gather. Why this rule and what it guarantees: ``docs/DESIGN.md ("The planning problem")``.
+gather. Why this rule and what it guarantees: ``docs/design/graph.md``.
 
 **Contact conventions** (``contact=``): ``"forbidden"`` is the rule above (a zero-clearance
 contact is a collision; the default). ``"allowed"`` is the GPPC any-angle benchmarks' rule (Anya,
@@ -187,6 +187,58 @@ def _ragged(lo: np.ndarray, hi: np.ndarray):
     return owner, value
 
 
+def _checked_endpoints(p, q, contact: str, scale: int):
+    """:func:`segments_feasible`'s endpoints as float [n, 2] each, or ValueError naming the bad one."""
+    check_contact(contact, "segments_feasible")
+    if scale < 2 or scale % 2:
+        raise ValueError(f"segments_feasible scale must be an even integer >= 2, got {scale!r}")
+    p = np.atleast_2d(np.asarray(p, dtype=np.float64))
+    q = np.atleast_2d(np.asarray(q, dtype=np.float64))
+    if p.shape != q.shape or p.shape[-1] != 2 or p.ndim != 2:
+        raise ValueError(f"segments_feasible p and q must both be [n, 2] (x, y), got shapes {p.shape} and {q.shape}")
+    scaled = np.concatenate([p, q]) * scale
+    bad = ~np.isfinite(scaled).all(axis=1) | (np.abs(scaled) > 2.0 ** 40).any(axis=1)
+    bad |= (np.rint(np.where(np.isfinite(scaled), scaled, 0)) != scaled).any(axis=1)
+    if bad.any():
+        i = int(np.nonzero(bad)[0][0])
+        pt = np.concatenate([p, q])[i]
+        raise ValueError(f"segments_feasible endpoint ({pt[0]!r}, {pt[1]!r}) px is not finite or not a multiple of "
+                         f"1/{scale} px (round it to that grid first)")
+    return p, q
+
+
+def _segment_frame(p, q, scale: int):
+    """Each segment in its own frame, in units of 1 / scale px: steep ones transposed to (y, x),
+    then ordered by ascending x. (swap bool [n], X0, Y0, X1, Y1 int64 [n])."""
+    P = np.rint(p * scale).astype(np.int64)
+    Q = np.rint(q * scale).astype(np.int64)
+    swap = np.abs(Q[:, 1] - P[:, 1]) > np.abs(Q[:, 0] - P[:, 0])  # steep: work in (y, x)
+    P = np.where(swap[:, None], P[:, ::-1], P)
+    Q = np.where(swap[:, None], Q[:, ::-1], Q)
+    flip = Q[:, 0] < P[:, 0]  # x ascending
+    P, Q = np.where(flip[:, None], Q, P), np.where(flip[:, None], P, Q)
+    return swap, P[:, 0], P[:, 1], Q[:, 0], Q[:, 1]
+
+
+def _column_range(X0, X1, S, H, contact: str):
+    """The pixel columns [lo, hi] a segment's x-range [X0, X1] meets (units of 1 / S px, H = S / 2)."""
+    if contact == "forbidden":
+        # closed squares: columns with S cx - H <= X1 and S cx + H >= X0; rows likewise in y
+        return -((H - X0) // S), (X1 + H) // S
+    # open squares: columns with S cx - H < X1 and S cx + H > X0 (a point: strictly inside the slab)
+    return (X0 - H) // S + 1, -((-(X1 + H)) // S) - 1
+
+
+def _row_range(nlo, nhi, D, S, H, contact: str):
+    """The pixel rows [lo, hi] of a segment's piece in one column, from its y * D range [nlo, nhi]."""
+    den = S * D
+    if contact == "forbidden":
+        # ceil((nlo - H D) / (S D)) and floor((nhi + H D) / (S D))
+        return -((H * D - nlo) // den), (nhi + H * D) // den
+    # the smallest cy with nlo < (S cy + H) D and the largest with nhi > (S cy - H) D
+    return (nlo - H * D) // den + 1, -((-(nhi + H * D)) // den) - 1
+
+
 def segments_feasible(inflated: np.ndarray, p, q, contact: str = "forbidden", scale: int = EXACT_SCALE) -> np.ndarray:
     """The collision rule for many segments with off-lattice endpoints, exact; vectorised.
 
@@ -215,35 +267,14 @@ def segments_feasible(inflated: np.ndarray, p, q, contact: str = "forbidden", sc
     Raises:
       ValueError: an endpoint that is not finite or not on the ``1 / scale`` grid, or a bad contact.
     """
-    check_contact(contact, "segments_feasible")
-    if scale < 2 or scale % 2:
-        raise ValueError(f"segments_feasible scale must be an even integer >= 2, got {scale!r}")
-    p = np.atleast_2d(np.asarray(p, dtype=np.float64))
-    q = np.atleast_2d(np.asarray(q, dtype=np.float64))
-    if p.shape != q.shape or p.shape[-1] != 2 or p.ndim != 2:
-        raise ValueError(f"segments_feasible p and q must both be [n, 2] (x, y), got shapes {p.shape} and {q.shape}")
-    scaled = np.concatenate([p, q]) * scale
-    bad = ~np.isfinite(scaled).all(axis=1) | (np.abs(scaled) > 2.0 ** 40).any(axis=1)
-    bad |= (np.rint(np.where(np.isfinite(scaled), scaled, 0)) != scaled).any(axis=1)
-    if bad.any():
-        i = int(np.nonzero(bad)[0][0])
-        pt = np.concatenate([p, q])[i]
-        raise ValueError(f"segments_feasible endpoint ({pt[0]!r}, {pt[1]!r}) px is not finite or not a multiple of "
-                         f"1/{scale} px (round it to that grid first)")
+    p, q = _checked_endpoints(p, q, contact, scale)
     n = len(p)
     if n == 0:
         return np.zeros(0, dtype=bool)
     h, w = inflated.shape
     blocked_pad = ~_padded_free(inflated, 1)  # one blocked ring: indices clipped to [-1, W] stay blocked
     S, H = np.int64(scale), np.int64(scale // 2)
-    P = np.rint(p * scale).astype(np.int64)
-    Q = np.rint(q * scale).astype(np.int64)
-    swap = np.abs(Q[:, 1] - P[:, 1]) > np.abs(Q[:, 0] - P[:, 0])  # steep: work in (y, x)
-    P = np.where(swap[:, None], P[:, ::-1], P)
-    Q = np.where(swap[:, None], Q[:, ::-1], Q)
-    flip = Q[:, 0] < P[:, 0]  # x ascending
-    P, Q = np.where(flip[:, None], Q, P), np.where(flip[:, None], P, Q)
-    X0, Y0, X1, Y1 = P[:, 0], P[:, 1], Q[:, 0], Q[:, 1]
+    swap, X0, Y0, X1, Y1 = _segment_frame(p, q, scale)
     DX, DY = X1 - X0, Y1 - Y0          # DX >= |DY| >= 0
     D = np.maximum(DX, 1)              # y(X) = (Y0 D + (X - X0) DY) / D  (DX = 0: a point, DY = 0)
 
@@ -270,11 +301,7 @@ def segments_feasible(inflated: np.ndarray, p, q, contact: str = "forbidden", sc
         return np.minimum(na, nb), np.maximum(na, nb)
 
     hit = np.zeros(n, dtype=bool)
-    if contact == "forbidden":
-        # closed squares: columns with S cx - H <= X1 and S cx + H >= X0; rows likewise in y
-        c_lo, c_hi = -((H - X0) // S), (X1 + H) // S
-    else:  # open squares: columns with S cx - H < X1 and S cx + H > X0 (a point: strictly inside the slab)
-        c_lo, c_hi = (X0 - H) // S + 1, -((-(X1 + H)) // S) - 1
+    c_lo, c_hi = _column_range(X0, X1, S, H, contact)
     # the columns in rounds of 4, 8, 16, ... from the X0 end; a segment found blocked is dropped
     # (the same answer as one pass, much less work when most segments are blocked early)
     nxt, width = c_lo.copy(), 4
@@ -287,15 +314,7 @@ def segments_feasible(inflated: np.ndarray, p, q, contact: str = "forbidden", sc
         oc = sel[oc]
         nxt[sel] = end + 1
         width *= 2
-        nlo, nhi = numerators(oc, cx)
-        den = S * D[oc]
-        if contact == "forbidden":
-            rlo = -((H * D[oc] - nlo) // den)               # ceil((nlo - H D) / (S D))
-            rhi = (nhi + H * D[oc]) // den                  # floor((nhi + H D) / (S D))
-        else:
-            rlo = (nlo - H * D[oc]) // den + 1              # smallest cy with nlo < (S cy + H) D
-            rhi = -((-(nhi + H * D[oc])) // den) - 1        # largest cy with nhi > (S cy - H) D
-        k, cy = _ragged(rlo, rhi)
+        k, cy = _ragged(*_row_range(*numerators(oc, cx), D[oc], S, H, contact))
         hit[oc[k][is_blocked(oc[k], cx[k], cy)]] = True
     if contact == "forbidden":
         return ~hit

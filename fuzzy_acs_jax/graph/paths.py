@@ -108,7 +108,7 @@ def path_cost_jnp(graph: MoveGraph, nodes, w_turn, w_moves, slots=None) -> PathC
     """The turn-aware cost of a -1 padded node path on the move graph; traceable (jit / vmap).
 
     Length is the step lengths summed in path order from 0 (bit for bit
-    :func:`local_search.path_length`); headings come from the node coordinates exactly as
+    :func:`graph.path_length`); headings come from the node coordinates exactly as
     :func:`move_theta` computes them; turn is summed in path order from 0; then
     ``cost = (length + w_turn * turn) + w_moves * m``.
 

@@ -17,6 +17,11 @@ from .loaders import (
 from .occupancy import THESIS_GOAL, THESIS_START, MapError, OccupancyMap, Scenario, from_array
 from .resolution import check_resolution, default_robot_radius, load_plan_map, scale_text, with_resolution
 
-__all__ = ["MapError", "OccupancyMap", "Scenario", "THESIS_GOAL", "THESIS_START", "builtin_map", "builtin_map_path", "check_resolution", "clearance_m", "default_robot_radius", "distance_field", "distance_field_px", "from_array", "inflate", "load_image", "load_map", "load_matrix", "load_movingai", "load_plan_map", "load_ros_yaml", "load_scen", "maze_map", "random_map", "save_movingai", "scale_text", "with_resolution"]
+__all__ = [
+    "MapError", "OccupancyMap", "Scenario", "THESIS_GOAL", "THESIS_START", "builtin_map", "builtin_map_path",
+    "check_resolution", "clearance_m", "default_robot_radius", "distance_field", "distance_field_px",
+    "from_array", "inflate", "load_image", "load_map", "load_matrix", "load_movingai", "load_plan_map",
+    "load_ros_yaml", "load_scen", "maze_map", "random_map", "save_movingai", "scale_text", "with_resolution"
+]
 
 __getattr__ = compat.forward("maps")  # the private names of 0.1's flat module, for one release, with a warning

@@ -71,7 +71,7 @@ def inflate(occupied: np.ndarray, robot_radius_px: float, dist: np.ndarray | Non
 
 
 # ----------------------------------------------------------------------------------------------
-# Clearance of a robot footprint (used by the pure pursuit rollout, fuzzy_acs_jax.rollout)
+# Clearance of a robot footprint (used by the pure pursuit rollout, fuzzy_acs_jax.pursuit.rollouts)
 # ----------------------------------------------------------------------------------------------
 def distance_field_px(occupancy: np.ndarray, dist: np.ndarray | None = None) -> np.ndarray:
     """:func:`distance_field` capped at H + W, for :func:`clearance_m`.

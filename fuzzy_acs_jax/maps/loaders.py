@@ -10,7 +10,7 @@ coordinates, ``[x - 1/2, x + 1/2] x [y - 1/2, y + 1/2]``.
 Formats (see ``../shared/maps/README.md`` for the public benchmark files):
 
 * images (PNG / PGM / BMP / JPEG): grey level below ``threshold * 255`` is an obstacle
-  (dark = obstacle, the thesis's black-on-white map, NOTES.md section 1.1);
+  (dark = obstacle, the thesis's black-on-white map, docs/thesis.md section 1.1);
 * ROS ``map_server`` YAML + image: ``p = (255 - v) / 255`` (or ``v / 255`` when ``negate: 1``),
   occupied when ``p > occupied_thresh``, free when ``p < free_thresh``, unknown in between
   (blocked by default); ``resolution`` and ``origin`` are kept;

@@ -10,7 +10,7 @@ import numpy as np
 __all__ = ["MapError", "OccupancyMap", "Scenario", "from_array", "THESIS_START", "THESIS_GOAL"]
 
 
-#: The thesis's start and goal in pixels (NOTES.md section 1.1).
+#: The thesis's start and goal in pixels (docs/thesis.md section 1.1).
 THESIS_START = (50, 50)
 THESIS_GOAL = (250, 250)
 

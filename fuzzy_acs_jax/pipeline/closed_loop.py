@@ -4,7 +4,7 @@ Beyond the thesis (issue 9, item 3). In the thesis (and every ACO path planner w
 colony minimises a geometric cost and the robot follows the best polyline afterwards; a path
 that is short but makes the robot cut a corner into an obstacle can win. Here each iteration's
 ants, after the walk and the local search, are driven by the follower (:func:`rollout.drive`,
-the same controller step as :func:`rollout.rollout`, robots on the minor axis, a while loop that
+the same controller step as :func:`pursuit.rollout`, robots on the minor axis, a while loop that
 ends when the slowest robot has stopped) in the same XLA program, and the cost the colony ranks,
 keeps as its best and deposits pheromone for is what the robot experienced (:func:`robot_cost`):
 
@@ -21,7 +21,7 @@ a colony none of whose paths the robot can drive reports no path, with that reas
 
 >>> res = closed_loop.plan_closed_loop(problem, seed=0)       # the safe preset's walk
 >>> res.waypoints, res.closed_loop["time_to_goal_s"], res.closed_loop["min_clearance_m"]
->>> plan(closed_loop=closed_loop.ClosedLoop())                 # the same through planner.plan
+>>> plan(closed_loop=pipeline.ClosedLoop())                 # the same through pipeline.plan
 >>> navigate(closed_loop=True)                                 # planned and followed by one robot
 
 The walk, the local search and the pheromone updates are the base preset's, unchanged
@@ -46,13 +46,13 @@ from ..colony import ColonyConfig, Params, attract
 from ..exact import optimal_path
 from ..graph import MoveGraph, Problem
 from ..pursuit import DiffDrive, PursuitConfig, PursuitParams, drive
-from ..util import check_range, compile_cache, pytree_dataclass
+from ..util import check_range, check_type, compile_cache, pytree_dataclass
 
 __all__ = ["LoopParams", "LoopStats", "ClosedLoop", "robot_cost", "make_closed_loop_solver", "run", "default_horizon", "MATLAB_PURSUIT", "loop_config"]
 
 
 #: The controller the closed loop drives by default: MATLAB's controllerPurePursuit lookahead
-#: (0.5 m) at the thesis robot's 0.3 m/s (NOTES.md section 2).
+#: (0.5 m) at the thesis robot's 0.3 m/s (docs/thesis.md section 2).
 MATLAB_PURSUIT = PursuitParams(lookahead_m=0.5, v_m_s=0.3, max_omega=2.0, goal_radius_m=0.1)
 
 
@@ -62,8 +62,8 @@ class LoopParams:
     """The swept numbers of the closed loop (pytree leaves: vmap / sweep over them).
 
     Attributes:
-      pursuit: the controller (:class:`controller.PursuitParams`).
-      robot: the robot (:class:`kinematics.DiffDrive`; its footprint radius is the clearance's).
+      pursuit: the controller (:class:`pursuit.PursuitParams`).
+      robot: the robot (:class:`pursuit.DiffDrive`; its footprint radius is the clearance's).
       margin_m: clearance below which a run pays [m], >= 0 (default 0.05 m).
       w_margin: what a metre of clearance below the margin costs, in metres of path (>= 0;
         default 10: 1 cm short of the margin costs as much as 10 cm more driving).
@@ -145,8 +145,8 @@ def make_closed_loop_solver(config: ColonyConfig, pconfig: PursuitConfig, *, bat
     params / loop leaves f32[B] (or scalars), a leading axis B on every result. ``best_length``
     is the robot cost (module docstring), ``base_cost`` the best path's cost under
     ``config.cost`` (its length, or the clearance cost). One compile per (config, pconfig)."""
-    if not isinstance(config, ColonyConfig) or not isinstance(pconfig, PursuitConfig):
-        raise ValueError("config and pconfig must be a ColonyConfig and a PursuitConfig")
+    check_type(config, ColonyConfig, "config must be a ColonyConfig")
+    check_type(pconfig, PursuitConfig, "pconfig must be a PursuitConfig")
     if pconfig.max_waypoints != config.max_steps + 1:
         raise ValueError(f"pconfig.max_waypoints must be config.max_steps + 1 = {config.max_steps + 1}, "
                          f"got {pconfig.max_waypoints} (use closed_loop.loop_config)")
@@ -174,11 +174,11 @@ _COMPILED = compile_cache._COMPILED  # the process's compiled programs (shared w
 
 @dataclasses.dataclass(frozen=True)
 class ClosedLoop:
-    """How a planner runs the closed loop (``planner.plan(closed_loop=...)``).
+    """How a planner runs the closed loop (``pipeline.plan(closed_loop=...)``).
 
     Attributes:
       loop: the swept numbers (:class:`LoopParams`: controller, robot, margin, its weight).
-      dt, mode, integrator: the follower's static settings (as :func:`following.follow`).
+      dt, mode, integrator: the follower's static settings (as :func:`pipeline.follow`).
       horizon: the follower's step cap; None: three times the shortest path's driving time + 100
         steps (:func:`default_horizon`). A robot not at its goal by then costs +inf.
     """
@@ -190,8 +190,7 @@ class ClosedLoop:
     horizon: int | None = None
 
     def __post_init__(self):
-        if not isinstance(self.loop, LoopParams):
-            raise ValueError(f"ClosedLoop loop must be a closed_loop.LoopParams, got {type(self.loop).__name__}")
+        check_type(self.loop, LoopParams, "ClosedLoop loop must be a closed_loop.LoopParams")
         PursuitConfig(horizon=1000 if self.horizon is None else self.horizon, dt=self.dt, mode=self.mode,
                       integrator=self.integrator)  # the values, by PursuitConfig's own checks
 

@@ -6,7 +6,7 @@
 >>> f.plot("follow.png")
 
 Pixels in, pixels out: waypoints and the trajectory are pixels (x = column, y = row) of the map;
-the kinematics and the controller run in metres (pixels x the map's resolution; NOTES.md 1.8).
+the kinematics and the controller run in metres (pixels x the map's resolution; docs/thesis.md 1.8).
 The default lookahead is 0.2 m, not MATLAB's 0.5 m: ``experiments/study_lookahead.py`` shows
 that on the built-in map the 40 cm robot following the optimal path cuts the corners into the
 obstacles with lookaheads of 0.3 m and more.
@@ -33,7 +33,7 @@ from ..pursuit import (
     rollout,
     validate_path,
 )
-from ..util import check_bool, check_range, finite_or_none
+from ..util import check_bool, check_range, check_type, finite_or_none
 from .results import FollowResult, PlanResult
 
 __all__ = ["follow", "check_segments"]
@@ -46,7 +46,7 @@ def check_segments(waypoints_px, inflated: np.ndarray, radius_px: float, contact
     Waypoints are snapped to the 1/64 px grid on which the rule is exact (lattice points are
     integers; refined any-angle points lie on that grid, :mod:`fuzzy_acs_jax.refine`), which also
     undoes a metres round trip's rounding; integer paths use ``problem.segment_feasible``, others
-    ``geometry.segments_feasible``."""
+    ``graph.segments_feasible``."""
 
     geometry.check_contact(contact, "check_segments")
     snapped = np.rint(np.asarray(waypoints_px, dtype=np.float64) * EXACT_SCALE) / EXACT_SCALE
@@ -112,8 +112,7 @@ def _path_and_map(path, occupancy, robot):
         occupancy = plan_res.problem.map
     if occupancy is None:
         occupancy = maps_lib.builtin_map()
-    if not isinstance(occupancy, maps_lib.OccupancyMap):
-        raise ValueError(f"occupancy must be an OccupancyMap, got {type(occupancy).__name__}")
+    check_type(occupancy, maps_lib.OccupancyMap, "occupancy must be an OccupancyMap")
     if waypoints.ndim != 2 or waypoints.shape[-1] != 2:
         raise ValueError(f"waypoints must be an [m, 2] array of (x, y) pixels, got shape {waypoints.shape}")
     if own_map:
@@ -140,7 +139,7 @@ def follow(
     """Follows a planned path with pure pursuit on the differential-drive robot.
 
     Args:
-      path: a :class:`planner.PlanResult` (its waypoints and map), or waypoints float [m, 2] in
+      path: a :class:`pipeline.PlanResult` (its waypoints and map), or waypoints float [m, 2] in
         pixels (then ``occupancy`` is needed for clearance and collision; default the built-in map).
       occupancy: the map (default: the plan's).
       start_pose: (x px, y px, theta rad); default the first waypoint facing the second.
@@ -154,7 +153,7 @@ def follow(
         the map inflated by the robot radius (the plan's own inflated map for a PlanResult on its
         map, else ``robot.footprint_radius_m``); by default that is an error naming the segment.
       contact: the contact convention of that check (``"forbidden"`` or ``"allowed"``, see
-        :func:`problem.build_problem`). Default (None): the one the plan was made with
+        :func:`graph.build_problem`). Default (None): the one the plan was made with
         (``plan.problem.contact``) for a PlanResult; ``"forbidden"`` for bare waypoints, which do
         not say how they were planned. A PlanResult checked with another convention than its own
         is an error (a stricter check would reject the plan's own corner contacts, a looser one

@@ -11,6 +11,7 @@ Everything is validated before anything compiles; an unreachable goal is a resul
 from __future__ import annotations
 
 import functools
+import inspect
 import math
 import time
 from typing import Callable
@@ -25,12 +26,12 @@ from ..colony import COSTS, ColonyConfig, Params, check_problem_fits, check_seed
 from ..exact import optimal_path, refine_path, turn_optimum
 from ..graph import Problem, ProblemError, build_problem, check_contact, check_nodes, fewest_moves, path_cost
 from ..maps import check_resolution, default_robot_radius, load_plan_map
-from ..util import CacheEvents, compile_cache
+from ..util import CacheEvents, check_type, compile_cache
 from . import closed_loop as closed_loop_lib
 from .closed_loop import ClosedLoop, LoopParams
 from .results import PlanResult
 
-__all__ = ["plan_closed_loop", "plan", "plan_problem", "REFINE_MODES"]
+__all__ = ["plan_closed_loop", "plan", "plan_problem", "REFINE_MODES", "PLAN_DEFAULTS"]
 
 
 #: ``refine=`` values: off, the exact shortcut only, shortcut then the smooth pass (True = "continuous").
@@ -95,8 +96,8 @@ def plan_problem(problem: Problem, params: Params, config: ColonyConfig, *, seed
                  optimal: bool = False, preset: str = "custom",
                  progress: Callable[[str], None] | None = None, refine=False, closed_loop=None) -> PlanResult:
     """Runs one colony on a built problem; see :func:`plan`."""
-    if not isinstance(params, Params) or not isinstance(config, ColonyConfig):
-        raise ValueError("params and config must be a fuzzy_acs_jax.Params and ColonyConfig")
+    check_type(params, Params, "params must be a fuzzy_acs_jax.Params")
+    check_type(config, ColonyConfig, "config must be a fuzzy_acs_jax.ColonyConfig")
     mode = check_refine(refine)
     seed = check_seed(seed)
     check_problem_fits(problem.n_nodes, config)
@@ -135,8 +136,7 @@ def plan_problem(problem: Problem, params: Params, config: ColonyConfig, *, seed
     loop_info = None
     if closed_loop is not None:
 
-        if not isinstance(closed_loop, ClosedLoop):
-            raise ValueError(f"closed_loop must be a closed_loop.ClosedLoop, got {type(closed_loop).__name__}")
+        check_type(closed_loop, ClosedLoop, "closed_loop must be a pipeline.ClosedLoop")
         report("compiling and running the closed-loop colony (the robot drives every ant's path)")
         out, base_cost, loop_info = closed_loop_lib.run(problem, params, config, closed_loop, seed, timing)
     else:
@@ -218,10 +218,10 @@ def plan(
       contact: the collision rule's contact convention: ``"forbidden"`` (default; a move may not
         touch a blocked pixel's square) or ``"allowed"`` (the any-angle benchmarks' rule: touching
         blocked squares' edges and corners is allowed, squeezing between two blocked squares is
-        not); see :func:`problem.build_problem`.
+        not); see :func:`graph.build_problem`.
       nodes: the node set: ``"lattice"`` (default), ``"connected"`` (extra nodes where the lattice
         misses a narrow passage the free space has, e.g. one-cell doors at coarse spacing) or
-        ``"bridged"`` (also where the lattice's detours are long); see :func:`problem.build_problem`.
+        ``"bridged"`` (also where the lattice's detours are long); see :func:`graph.build_problem`.
       cost: the colony's objective: ``"length"`` (default), ``"clearance"`` (each move's length x
         (1 + w_clear x the danger membership of its clearance); the ``safe`` preset's cost) or ``"turn"`` (length + w_turn x turn +
         w_moves x moves, thesis future work 5.2.1; give ``w_turn=`` / ``w_moves=``; with
@@ -240,7 +240,7 @@ def plan(
         shortcut, then the smooth optax pass, taken only when it passes the exact collision rule).
         ``length`` and ``waypoints`` are then the refined path's; ``lattice_length`` and
         ``lattice_waypoints`` keep the colony's; ``gap_percent`` stays the lattice path's.
-      closed_loop: None (default), or a :class:`closed_loop.ClosedLoop`: every iteration's ants'
+      closed_loop: None (default), or a :class:`pipeline.ClosedLoop`: every iteration's ants'
         paths are driven by that pure pursuit robot inside the colony, which ranks and deposits
         for the robot's time to goal plus a clearance-margin penalty (a collision is never the
         best); the walk is the preset's (``safe``: the clearance cost's). Not with ``cost="turn"``.
@@ -260,8 +260,7 @@ def plan(
     check_resolution(resolution_m, "plan")
     if closed_loop is not None:
 
-        if not isinstance(closed_loop, ClosedLoop):
-            raise ValueError(f"plan closed_loop must be None or a closed_loop.ClosedLoop, got {type(closed_loop).__name__}")
+        check_type(closed_loop, ClosedLoop, "plan closed_loop must be None or a pipeline.ClosedLoop")
         if cost == "turn":
             raise ValueError("the closed-loop colony walks under cost 'length' or 'clearance', not 'turn'")
     report = progress or (lambda text: None)
@@ -299,28 +298,33 @@ def plan(
     return res
 
 
+#: plan()'s keyword defaults, the one declaration of the planning options (navigate() and the CLI
+#: take theirs from here): spacing, radius, robot_radius, contact, nodes, cost, preset, seed, ...
+PLAN_DEFAULTS = {name: q.default for name, q in inspect.signature(plan).parameters.items()
+                 if q.kind is inspect.Parameter.KEYWORD_ONLY}
+
+
 def plan_closed_loop(problem: Problem, params: Params | None = None, config: ColonyConfig | None = None, *,
                      preset: str = "safe", loop: LoopParams = LoopParams(), seed: int = 0,
                      horizon: int | None = None, dt: float = 0.1, mode: str = "matlab",
                      integrator: str = "exact", optimal: bool = False, refine=False):
-    """Runs one closed-loop colony on a built problem (module docstring) -> :class:`planner.PlanResult`.
+    """Runs one closed-loop colony on a built problem (module docstring) -> :class:`pipeline.PlanResult`.
 
     Args:
-      problem: :func:`problem.build_problem` (its map's resolution and robot radius; plan for
+      problem: :func:`graph.build_problem` (its map's resolution and robot radius; plan for
         the robot that drives: ``robot_radius = loop.robot.footprint_radius_m / resolution``).
       params, config: the base colony; default the ``preset``'s (``"safe"``: the clearance
         cost's walk; ``"default"``: the length cost's).
       loop, horizon, dt, mode, integrator: the robot inside the colony (:class:`ClosedLoop`).
-      seed, optimal, refine: as :func:`planner.plan_problem`.
+      seed, optimal, refine: as :func:`pipeline.plan_problem`.
     Returns:
-      a :class:`planner.PlanResult` whose ``closed_loop`` dict has what the robot did
+      a :class:`pipeline.PlanResult` whose ``closed_loop`` dict has what the robot did
       (:func:`run`); ``cost`` is the path's cost under ``config.cost``, ``colony.best_length``
       the robot cost. No drivable path is a result (``success`` False, the reason).
     """
     pass
 
-    if not isinstance(problem, Problem):
-        raise ValueError(f"problem must be a fuzzy_acs_jax.Problem, got {type(problem).__name__}")
+    check_type(problem, Problem, "problem must be a fuzzy_acs_jax.Problem")
     spec = ClosedLoop(loop, dt, mode, integrator, horizon)
     if params is None or config is None:
         pre = get_preset(preset, problem)

@@ -125,9 +125,9 @@ class PlanResult:
       refined: the :class:`refine.RefineResult` with ``refine`` (its ``method`` says which step made
         the path: ``"continuous"``, ``"shortcut"`` or ``"none"``), else None.
       cost: the colony's objective for its lattice path: its length under ``config.cost ==
-        "length"``, the turn-aware cost (:func:`turn_cost.path_cost`) under ``"turn"``.
+        "length"``, the turn-aware cost (:func:`graph.path_cost`) under ``"turn"``.
       optimal_cost: the exact optimum of that objective on the lattice (``optimal_length``, or
-        :func:`turn_cost.turn_optimum`'s cost), None unless ``optimal``.
+        :func:`exact.turn_optimum`'s cost), None unless ``optimal``.
       turn_optimum: the :class:`turn_cost.TurnOptimumResult` under ``"turn"`` with ``optimal``.
       closed_loop: with ``plan(closed_loop=...)`` what the robot did inside the colony
         (:func:`closed_loop.run`: robot cost, time to goal and clearance of the best path's drive,
@@ -267,9 +267,9 @@ class NavigateResult:
     """One plan followed by one rollout, and the verdict.
 
     Attributes:
-      plan: the :class:`planner.PlanResult` (its ``waypoints`` are the followed path, pixels).
+      plan: the :class:`pipeline.PlanResult` (its ``waypoints`` are the followed path, pixels).
       follow: the :class:`following.FollowResult`, or None when the plan found no path.
-      robot: the :class:`kinematics.DiffDrive` that drove (or would have driven).
+      robot: the :class:`pursuit.DiffDrive` that drove (or would have driven).
       timing: seconds: ``load_s`` (the map), ``plan_s`` (``plan.timing["total_s"]``),
         ``follow_s`` (distance field, compile and rollout) and ``total_s``.
     """

@@ -4,8 +4,8 @@ MATLAB's ``controllerPurePursuit`` (``robotics.algs.internal.PurePursuitBase``) 
 forward-only projection onto the path, the lookahead point one lookahead further along it,
 omega = 2 sin(alpha) / L_d clipped to +-max_omega (``mode="matlab"``), or the textbook
 omega = v 2 sin(alpha) / L_d (``mode="geometric"``), with optional Regulated-Pure-Pursuit terms.
-Thesis Sec. 2.11 / Appendix B, ``../shared/thesis/NOTES.md`` sections 1.8 and 2. The rollout
-that calls it every step is :mod:`fuzzy_acs_jax.rollout`; design notes: ``docs/DESIGN.md ("Path following")``.
+Thesis Sec. 2.11 / Appendix B, ``docs/thesis.md`` sections 1.8 and 2. The rollout
+that calls it every step is :mod:`fuzzy_acs_jax.pursuit.rollouts`; design notes: ``docs/design/following.md``.
 
 Arrays are laid out feature axes first, batch axes ``*B`` last (``B = ()`` for one robot).
 Units: metres, seconds, radians; float32 unless given float64 under ``jax.enable_x64``.

@@ -1,11 +1,11 @@
 """Differential-drive kinematics of the thesis robot, in metres, seconds and radians.
 
-Thesis Sec. 2.4-2.6 (``../shared/thesis/NOTES.md`` 1.8): v = (vr + vl) / 2, omega = (vr - vl) / L,
+Thesis Sec. 2.4-2.6 (``docs/thesis.md`` 1.8): v = (vr + vl) / 2, omega = (vr - vl) / L,
 the pose rotated about the ICC by omega dt. Two integrators (``INTEGRATORS``): ``"exact"``, the
-ICC arc in its singularity-free sinc form (NOTES.md 2), finite values and gradients at omega = 0;
+ICC arc in its singularity-free sinc form (docs/thesis.md 2), finite values and gradients at omega = 0;
 ``"euler"``, MATLAB's example robot. Wheel limits per wheel (``clamp_twist``) or scaled together.
 Wheel speeds are angular [rad/s]; functions are written for one robot (vmap them). Formulas and
-choices: ``docs/DESIGN.md ("Path following")``.
+choices: ``docs/design/following.md``.
 """
 from __future__ import annotations
 
@@ -28,7 +28,7 @@ CLAMP_MODES = ("per_wheel", "scale")
 
 
 def check_range_or_inf(owner: str, name: str, value, lo: float, *, lo_open: bool) -> None:
-    """``validation.check_range(owner, name, value, lo)`` where +inf (a limit switched off) is
+    """``util.check_range(owner, name, value, lo)`` where +inf (a limit switched off) is
     allowed; tracers are not checked."""
     if isinstance(value, jax.core.Tracer):
         return
@@ -50,7 +50,7 @@ class DiffDrive:
     limit > 0 (inf allowed), footprint radius >= 0; tracers are not checked.
 
     Attributes:
-        track_width_m: distance between the wheel contact points, L [m] (NOTES.md 1.8). Default
+        track_width_m: distance between the wheel contact points, L [m] (docs/thesis.md 1.8). Default
             0.35 m: the thesis robot is 40 cm in diameter, and its wheels sit inside the body
             (a Kobuki/Qbot-like base of that size has a track of about 0.23-0.35 m; the thesis
             does not state it, so this is a choice).
@@ -61,7 +61,7 @@ class DiffDrive:
             (0.3 m/s, 2 rad/s -> outer rim 0.65 m/s) is not clipped. ``jnp.inf`` disables the
             limit (MATLAB's ``differentialDriveKinematics`` default ``WheelSpeedRange = [-Inf Inf]``).
         footprint_radius_m: radius of the disk footprint used for clearance and collision
-            [m]. Default 0.2 m (40 cm diameter, NOTES.md 1.8).
+            [m]. Default 0.2 m (40 cm diameter, docs/thesis.md 1.8).
     """
 
     track_width_m: float | Array = 0.35  # f32[] [m]
@@ -77,7 +77,7 @@ class DiffDrive:
 
 
 def wheel_speeds_from_twist(v: Array, omega: Array, robot: DiffDrive) -> tuple[Array, Array]:
-    """Inverse kinematics: (v, omega) -> wheel angular speeds (NOTES.md 1.8).
+    """Inverse kinematics: (v, omega) -> wheel angular speeds (docs/thesis.md 1.8).
 
     vl = v - omega L / 2, vr = v + omega L / 2 at the rim; divided by the wheel radius.
 
@@ -94,7 +94,7 @@ def wheel_speeds_from_twist(v: Array, omega: Array, robot: DiffDrive) -> tuple[A
 
 
 def twist_from_wheel_speeds(wl: Array, wr: Array, robot: DiffDrive) -> tuple[Array, Array]:
-    """Forward kinematics: wheel angular speeds -> (v, omega) (NOTES.md 1.8).
+    """Forward kinematics: wheel angular speeds -> (v, omega) (docs/thesis.md 1.8).
 
     v = r (wr + wl) / 2, omega = r (wr - wl) / L.
 
@@ -157,7 +157,7 @@ def clamp_twist(
 
 
 def step_exact(pose: Array, v: Array, omega: Array, dt: float | Array) -> Array:
-    """One exact-arc step about the ICC, singularity-free (NOTES.md section 2, thesis 1.8).
+    """One exact-arc step about the ICC, singularity-free (docs/thesis.md section 2, thesis 1.8).
 
     x += v dt S(omega dt / 2) cos(theta + omega dt / 2), likewise y with sin,
     theta += omega dt, S(u) = sin(u)/u = jnp.sinc(u / pi). For omega != 0 this is exactly the
@@ -181,7 +181,7 @@ def step_exact(pose: Array, v: Array, omega: Array, dt: float | Array) -> Array:
 
 
 def step_euler(pose: Array, v: Array, omega: Array, dt: float | Array) -> Array:
-    """One forward-Euler step, as MATLAB's example robot (NOTES.md section 2).
+    """One forward-Euler step, as MATLAB's example robot (docs/thesis.md section 2).
 
     pose += [v cos(theta), v sin(theta), omega] dt.
 

@@ -1,12 +1,12 @@
 """Pure pursuit rollouts: MATLAB's path-following loop as one ``jax.lax.scan``.
 
-Each step (MATLAB's example ``while distanceToGoal > goalRadius``, ``../shared/thesis/NOTES.md``
+Each step (MATLAB's example ``while distanceToGoal > goalRadius``, ``docs/thesis.md``
 section 2): call :func:`fuzzy_acs_jax.controller.controller` on the pose, apply the wheel limits
-(``kinematics.clamp_twist``), integrate ``dt`` (exact arc or Euler, NOTES.md 1.8), check the
+(``kinematics.clamp_twist``), integrate ``dt`` (exact arc or Euler, docs/thesis.md 1.8), check the
 distance to the last waypoint; once within the goal radius everything freezes. ``rollout`` is one
 robot (``jax.vmap`` batches it); ``rollout_batch`` runs the same code with the robots on the minor
 axis (faster on CPU, tested equal). Metrics follow MATLAB ``pathmetrics`` / OMPL. Layout and
-profiling notes: ``docs/DESIGN.md ("Path following")``.
+profiling notes: ``docs/design/following.md``.
 """
 from __future__ import annotations
 
@@ -88,7 +88,7 @@ class Metrics:
 
 
 def smoothness(points: Array) -> Array:
-    """OMPL / MATLAB pathmetrics smoothness of states f32[S, 2, *B] (NOTES.md section 2).
+    """OMPL / MATLAB pathmetrics smoothness of states f32[S, 2, *B] (docs/thesis.md section 2).
 
     sum over consecutive displacement pairs (a, b) of (2 * angle(a, b) / (|a| + |b|))^2. The turn
     angle is atan2(a x b, a . b), whose magnitude equals OMPL's pi - acos((a^2 + b^2 - c^2)/2ab)
@@ -262,10 +262,10 @@ def rollout(
 
     ``jax.vmap`` over any argument but ``config`` (start poses, params, robots, paths, maps);
     ``jax.grad`` through the float metrics. Inputs are validated by
-    ``following.validate_path`` / ``following.follow``, not here (traced values cannot raise).
+    ``following.validate_path`` / ``pipeline.follow``, not here (traced values cannot raise).
 
     Args:
-        waypoints_m: f32[M, 2] padded path [m], M = config.max_waypoints (``following.pad_path``).
+        waypoints_m: f32[M, 2] padded path [m], M = config.max_waypoints (``pursuit.pad_path``).
         n_valid: int32[] number of valid rows (>= 2).
         start_pose: f32[3] (x [m], y [m], theta [rad]).
         params: controller numbers (pytree leaves).

@@ -108,7 +108,7 @@ def plot_report(df, by: Sequence[str] | str | None = None, path: str | None = No
     ax.set_title("runs per group")
     if has_hist:
         ax = axes[0, 1]
-        for (key, grp), label in zip(groups, labels):
+        for (_key, grp), label in zip(groups, labels):
             h = np.stack(grp["best_history"].to_numpy()).astype(np.float64)
             if use_gap:  # groups of different scales on one axis: the gap, not the length
                 h = (h / grp["optimal_length"].to_numpy(np.float64)[:, None] - 1.0) * 100.0

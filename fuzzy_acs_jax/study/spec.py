@@ -34,6 +34,7 @@ from ..colony import PARAM_RANGES, PRESETS, ColonyConfig, Params, check_problem_
 from ..exact import optimal_path
 from ..graph import Problem, ProblemError, build_problem
 from ..maps import default_robot_radius
+from ..util import check_type
 
 __all__ = ["SpecError", "Query", "StudySpec", "ResolvedQuery", "ResolvedStudy", "load_spec", "resolve", "STREAMS", "MAX_SEEDS"]
 
@@ -66,9 +67,9 @@ class Query:
       spacing, radius: lattice spacing and reach radius, pixels (``fuzzy-acs plan``'s defaults).
       robot_radius: pixels; default as ``fuzzy-acs plan`` (20 cm on metric maps, 0 on grids).
       contact: the collision convention, ``"forbidden"`` (a move may not touch a blocked square)
-        or ``"allowed"`` (the any-angle benchmarks' rule); see ``problem.build_problem``.
+        or ``"allowed"`` (the any-angle benchmarks' rule); see ``graph.build_problem``.
       nodes: the node set, ``"lattice"``, ``"connected"`` or ``"bridged"`` (extra nodes where the
-        lattice misses narrow passages; see ``problem.build_problem``).
+        lattice misses narrow passages; see ``graph.build_problem``).
       scen: a MovingAI ``.scen`` file; with ``scen_rows`` (0-based rows) or ``scen_buckets``
         (every row of those buckets).
     """
@@ -393,8 +394,7 @@ def resolve(spec: StudySpec, *, progress=None) -> ResolvedStudy:
     Raises:
       SpecError naming the file and key, before anything compiles.
     """
-    if not isinstance(spec, StudySpec):
-        raise SpecError(f"a study needs a StudySpec (or load_spec(path)), got {type(spec).__name__}")
+    check_type(spec, StudySpec, "a study needs a StudySpec (or load_spec(path))", error=SpecError)
     err = _err(spec.source)
     _check_top(spec, err)
     seeds = _seeds(spec, err)
@@ -403,7 +403,7 @@ def resolve(spec: StudySpec, *, progress=None) -> ResolvedStudy:
     if overrides.get("cost", "length") != "length" or "cost" in spec.grid:
         key = "config.cost" if "cost" in overrides else "grid.cost"
         raise err(key, "studies plan under cost = 'length' only: the rows' gap is to the length optimum "
-                       "(the turn-aware optimum is turn_cost.turn_optimum; see experiments/quality.py --parts turn)")
+                       "(the turn-aware optimum is exact.turn_optimum; see experiments/quality.py --parts turn)")
     if not spec.queries:
         raise err("query", "at least one query is required")
     resolved = []

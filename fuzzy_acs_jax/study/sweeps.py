@@ -21,6 +21,7 @@ import numpy as np
 
 from ..colony import ColonyConfig, ColonyResult, Params, check_seed, make_solver
 from ..graph import MoveGraph, Problem
+from ..util import check_type
 
 __all__ = ["SweepResult", "sweep", "batched_solve", "gap_summary"]
 
@@ -79,7 +80,7 @@ def sweep(
     """Runs every combination of ``grid`` values with every seed.
 
     Args:
-      problem: from :func:`problem.build_problem`.
+      problem: from :func:`graph.build_problem`.
       grid: ``{param name: values}``; the grid is the outer product, in the dict's order.
       seeds: integer seeds (>= 0).
       config: static colony settings.
@@ -91,10 +92,8 @@ def sweep(
       :class:`SweepResult` with results shaped ``[*grid sizes, n_seeds, ...]``.
     """
     base = Params() if base is None else base
-    if not isinstance(config, ColonyConfig):
-        raise ValueError(f"config must be a fuzzy_acs_jax.ColonyConfig, got {type(config).__name__}")
-    if not isinstance(base, Params):
-        raise ValueError(f"base must be a fuzzy_acs_jax.Params, got {type(base).__name__}")
+    check_type(config, ColonyConfig, "config must be a fuzzy_acs_jax.ColonyConfig")
+    check_type(base, Params, "base must be a fuzzy_acs_jax.Params")
     names = tuple(grid)
     fields = {f.name for f in dataclasses.fields(Params)}
     for name in names:
@@ -128,7 +127,7 @@ def sweep(
         keys = jax.vmap(jax.random.key)(jnp.asarray(flat_seeds[idx]))
         out = jax.device_get(solver(problem.graph, p, keys))
         n_real = min(size, total - lo)
-        outs.append(jax.tree_util.tree_map(lambda x: x[:n_real], out))
+        outs.append(jax.tree_util.tree_map(lambda x, n=n_real: x[:n], out))
         if report:
             report(lo + n_real, total)
     result = jax.tree_util.tree_map(lambda *xs: np.concatenate(xs, axis=0).reshape(shape + xs[0].shape[1:]), *outs)

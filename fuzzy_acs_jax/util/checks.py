@@ -18,7 +18,7 @@ from typing import Iterable, Sequence
 import jax
 import numpy as np
 
-__all__ = ["check_range", "check_int", "check_choice", "check_bool", "float_leaf", "pytree_dataclass", "range_text"]
+__all__ = ["check_range", "check_int", "check_choice", "check_bool", "check_type", "float_leaf", "pytree_dataclass", "range_text"]
 
 
 _F32 = np.finfo(np.float32)
@@ -101,6 +101,15 @@ def check_choice(owner: str, name: str, value, allowed: Sequence[str], *, error=
     """``value`` is one of ``allowed`` (exact, case-sensitive: 'MMAS' is not 'mmas')."""
     if value not in allowed:
         raise error(f"{owner} {name} must be one of {tuple(allowed)}, got {value!r}")
+    return value
+
+
+def check_type(value, cls, what: str, *, error=ValueError):
+    """``value`` when it is an instance of ``cls`` (a class or a tuple of them), else
+    ``error(f"{what}, got <its type>")``; ``what`` names the argument and the type, e.g.
+    ``"navigate robot must be a fuzzy_acs_jax.DiffDrive"``."""
+    if not isinstance(value, cls):
+        raise error(f"{what}, got {type(value).__name__}")
     return value
 
 

@@ -126,8 +126,8 @@ def test_vmapped_equals_looped(small_problem):
     for i in range(4):
         one = jax.device_get(acs.solve(small_problem.graph, Params(beta3=1.0, q0=0.3, alpha=float(alphas[i])),
                                           jax.random.key(i), SMALL))
-        assert_same(jax.tree.map(lambda x: x[i], batch), one)
-        assert_same(jax.tree.map(lambda x: x[i], plain), one)
+        assert_same(jax.tree.map(lambda x, i=i: x[i], batch), one)
+        assert_same(jax.tree.map(lambda x, i=i: x[i], plain), one)
 
 
 def test_scan_equals_step_loop_and_chunked_runs(small_problem):
@@ -198,7 +198,7 @@ def test_ant_streams_do_not_depend_on_the_colony_size(small_problem):
     for a in (4, 9):
         cfg = SMALL.replace(n_ants=a, variant="mmas", local_search="none")
         state = acs.init(g, p, cfg, jax.random.key(2))
-        w = jax.jit(lambda s: walk._walk(g, p, s.pheromone, s.log_eta, jax.random.fold_in(s.key, 0), cfg))(state)
+        w = jax.jit(lambda s: walk._walk(g, p, s.pheromone, s.log_eta, jax.random.fold_in(s.key, 0), cfg))(state)  # noqa: B023 (traced here)
         paths.append(np.asarray(w.nodes))
     np.testing.assert_array_equal(paths[1][:4], paths[0])
     assert len({tuple(r) for r in paths[1]}) > 1  # the ants do differ from each other

@@ -138,7 +138,7 @@ def test_batched_equals_single_runs(pocket):
     cfg = config(prob, "backtrack")  # the single-run program of the pocket test (compiled once per session)
     batch = jax.device_get(acs.make_solver(cfg, batched=True)(prob.graph, P, jax.vmap(jax.random.key)(jnp.arange(3))))
     for k in range(3):
-        assert_same(jax.tree.map(lambda x: x[k], batch), jax.device_get(acs.solve(prob.graph, P, jax.random.key(k), cfg)))
+        assert_same(jax.tree.map(lambda x, k=k: x[k], batch), jax.device_get(acs.solve(prob.graph, P, jax.random.key(k), cfg)))
 
 
 RANDOM_SEEDS = (2, 3, 7, 10)  # maps whose goal is reachable in >= 4 moves (6 of the first 12 seeds reach it)

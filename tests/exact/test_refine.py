@@ -11,7 +11,7 @@ from fractions import Fraction
 
 import numpy as np
 import pytest
-from test_contact import HALF, brute_allowed
+from oracles import HALF, brute_allowed
 
 from conftest import needs_shared, shared
 from fuzzy_acs_jax import maps

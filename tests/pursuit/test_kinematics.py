@@ -103,7 +103,7 @@ def test_exact_arc_equals_icc_rotation():
 def test_exact_arc_finite_values_and_gradients_at_zero_omega():
     pose = jnp.array([0.1, -0.2, 0.4])
     for integ in K.INTEGRATORS:
-        jac = jax.jacobian(lambda p, v, w: K.step(p, v, w, 0.1, integ), argnums=(0, 1, 2))(
+        jac = jax.jacobian(lambda p, v, w: K.step(p, v, w, 0.1, integ), argnums=(0, 1, 2))(  # noqa: B023 (called here)
             pose, 0.3, 0.0
         )
         for j in jac:

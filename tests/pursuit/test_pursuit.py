@@ -140,7 +140,7 @@ def test_vmapped_equals_looped_and_batch():
     )
     traj_b, met_b = RO.rollout_batch(wps, nv, starts, params, robot, cfg)
     for i in range(n):
-        p_i = jax.tree.map(lambda x: x[i] if jnp.ndim(x) else x, params)
+        p_i = jax.tree.map(lambda x, i=i: x[i] if jnp.ndim(x) else x, params)
         traj_i, met_i = RO.rollout(wps[i], nv[i], starts[i], p_i, robot, cfg)
         np.testing.assert_allclose(traj_v.poses[i], traj_i.poses, atol=1e-5)
         assert int(met_v.steps[i]) == int(met_i.steps)

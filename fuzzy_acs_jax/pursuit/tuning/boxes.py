@@ -8,7 +8,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ...util import check_range
+from ...util import check_range, check_type
 from ..kinematics import DiffDrive
 from ..types import PursuitConfig, PursuitParams
 from .types import SIGMOID_MARGIN, TUNED, U_MAX, U_MIN, Array
@@ -89,12 +89,10 @@ def unconstrain(params: PursuitParams, lo, hi) -> np.ndarray:
 
 def _check_inputs(paths_m, n_valid, starts, distance_px, resolution_m, robot, config):
     """Checked device arrays (paths f[N, M, 2], n_valid i32[N], starts f[N, 3], field f[H, W], res f[])."""
-    if not isinstance(config, PursuitConfig):
-        raise ValueError(f"config must be a PursuitConfig, got {type(config).__name__}")
+    check_type(config, PursuitConfig, "config must be a PursuitConfig")
     if not config.regulated:
         raise ValueError("config.regulated must be True: three of the tuned numbers are the regulation gains")
-    if not isinstance(robot, DiffDrive):
-        raise ValueError(f"robot must be a DiffDrive, got {type(robot).__name__}")
+    check_type(robot, DiffDrive, "robot must be a DiffDrive")
     p = np.asarray(paths_m)
     m = config.max_waypoints
     if p.ndim != 3 or p.shape[1:] != (m, 2) or p.shape[0] < 1:
@@ -103,7 +101,7 @@ def _check_inputs(paths_m, n_valid, starts, distance_px, resolution_m, robot, co
         raise ValueError(f"paths_m must be numbers, got dtype {p.dtype}")
     if not np.all(np.isfinite(p)):
         bad = np.argwhere(~np.isfinite(p))[0]
-        raise ValueError(f"paths_m must be finite (pad with following.pad_path, which repeats the last waypoint); "
+        raise ValueError(f"paths_m must be finite (pad with pursuit.pad_path, which repeats the last waypoint); "
                          f"got {p[tuple(bad)]} at path {bad[0]}, row {bad[1]}")
     n = p.shape[0]
     k = np.asarray(n_valid)
@@ -131,8 +129,7 @@ def _check_inputs(paths_m, n_valid, starts, distance_px, resolution_m, robot, co
 
 
 def _check_init(init, lo, hi, n):
-    if not isinstance(init, PursuitParams):
-        raise ValueError(f"init must be a PursuitParams, got {type(init).__name__}")
+    check_type(init, PursuitParams, "init must be a PursuitParams")
     for k, name in enumerate(TUNED):
         x = np.asarray(getattr(init, name), np.float64)
         if x.shape not in ((), (n,)):

@@ -10,7 +10,7 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
-from ...util import check_choice, check_int, check_range
+from ...util import check_choice, check_int, check_range, check_type
 from ..kinematics import DiffDrive
 from ..rollouts import rollout_batch
 from ..types import PursuitConfig, PursuitParams
@@ -108,9 +108,7 @@ def _start_params(init: PursuitParams, start, lo, hi, n: int, s: int) -> Pursuit
         if unknown:
             raise ValueError(f"starts[{s - 1}] may only set {TUNED}, got {sorted(unknown)}")
         start = dataclasses.replace(init, **{k: v for k, v in start.items()})
-    if not isinstance(start, PursuitParams):
-        raise ValueError(f"starts[{s - 1}] must be a dict of TUNED values or a PursuitParams, got "
-                         f"{type(start).__name__}")
+    check_type(start, PursuitParams, f"starts[{s - 1}] must be a dict of TUNED values or a PursuitParams")
     for k, name in enumerate(TUNED):
         x = np.asarray(getattr(start, name), np.float64)
         if x.shape not in ((), (n,)) or np.any((x < lo[k]) | (x > hi[k])):
@@ -153,7 +151,7 @@ def tune(
     with the regulation on (``DEFAULT_STARTS``) reaches what MATLAB's start cannot.
 
     Args:
-        paths_m: f32[N, M, 2] padded paths [m] (``following.pad_path``), M = config.max_waypoints.
+        paths_m: f32[N, M, 2] padded paths [m] (``pursuit.pad_path``), M = config.max_waypoints.
         n_valid: int32[N] valid rows per path, in [2, M].
         starts: f32[N, 3] start poses (x [m], y [m], theta [rad]).
         distance_px: f32[H, W] ``maps.distance_field_px`` of the map the paths are on.
@@ -186,8 +184,7 @@ def tune(
     final_temps = temps if final_temps is None else final_temps
     for name, obj, cls in (("weights", weights, ObjectiveWeights), ("temps", temps, Temperatures),
                            ("final_temps", final_temps, Temperatures)):
-        if not isinstance(obj, cls):
-            raise ValueError(f"{name} must be a {cls.__name__}, got {type(obj).__name__}")
+        check_type(obj, cls, f"{name} must be a {cls.__name__}")
     paths, k, s, f, res = _check_inputs(paths_m, n_valid, starts, distance_px, resolution_m, robot, config)
     lo, hi = _check_boxes(boxes, robot)
     n = paths.shape[0]

@@ -10,7 +10,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ...util import check_int, check_range
+from ...util import check_int, check_range, check_type
 from ..kinematics import DiffDrive
 from ..rollouts import rollout_batch
 from ..types import PursuitConfig, PursuitParams
@@ -100,10 +100,8 @@ def grid_search(
     if grid is None:
         raise ValueError("grid_search needs grid= (name -> values), e.g. grid_for_budget(...)")
     check_int("grid_search", "chunk", chunk, lo=1)
-    if not isinstance(base, PursuitParams):
-        raise ValueError(f"base must be a PursuitParams, got {type(base).__name__}")
-    if not isinstance(weights, ObjectiveWeights):
-        raise ValueError(f"weights must be an ObjectiveWeights, got {type(weights).__name__}")
+    check_type(base, PursuitParams, "base must be a PursuitParams")
+    check_type(weights, ObjectiveWeights, "weights must be an ObjectiveWeights")
     paths, k, s, f, res = _check_inputs(paths_m, n_valid, starts, distance_px, resolution_m, robot, config)
     pts = grid_points(grid)
     for j, name in enumerate(TUNED):  # PursuitParams' own ranges

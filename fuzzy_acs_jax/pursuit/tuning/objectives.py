@@ -7,7 +7,7 @@ import jax
 import jax.numpy as jnp
 
 from ... import maps as maps_lib
-from ...util import check_choice
+from ...util import check_choice, check_type
 from ..controller import hypot
 from ..kinematics import DiffDrive
 from ..rollouts import Metrics, Trajectory, rollout, rollout_batch
@@ -170,7 +170,6 @@ def evaluate(params: PursuitParams, paths_m, n_valid, starts, distance_px, resol
     check_choice("evaluate", "layout", layout, LAYOUTS)
     paths, k, s, f, res = _check_inputs(paths_m, n_valid, starts, distance_px, resolution_m, robot, config)
     n, dt = paths.shape[0], paths.dtype
-    if not isinstance(params, PursuitParams):
-        raise ValueError(f"params must be a PursuitParams, got {type(params).__name__}")
+    check_type(params, PursuitParams, "params must be a PursuitParams")
     return _evaluate_program(_leaves_as(params, dt, (n,)), paths, k, s, f, res, _leaves_as(robot, dt, (n,)),
                              _leaves_as(weights, dt), _leaves_as(temps, dt), config=config, layout=layout)

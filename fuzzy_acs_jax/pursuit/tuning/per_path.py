@@ -32,7 +32,7 @@ too small to act) has a zero gradient and Adam started there never switches it o
 :func:`grid_search` evaluates the true objective on a Cartesian grid for every path in one
 batched call; :func:`grid_for_budget` sizes a grid to a wall-time budget; :func:`gradient_check`
 compares the surrogate's gradient with central differences; :func:`tune_for_path` tunes one path
-given in pixels, as :func:`following.follow` takes it.
+given in pixels, as :func:`pipeline.follow` takes it.
 
 The parameters live in sigmoid coordinates u: x = lo + (hi - lo) (sigmoid(u) - A) / (1 - 2 A) maps
 u in [U_MIN, U_MAX] onto the boxes of :func:`default_boxes` (lookahead 0.1-1.5 m, speed 0.05 m/s
@@ -53,7 +53,7 @@ import jax
 import numpy as np
 
 from ... import maps as maps_lib
-from ...util import check_int, check_range
+from ...util import check_int, check_range, check_type
 from ..kinematics import DiffDrive
 from ..paths import pad_path, validate_path
 from ..types import PursuitConfig, PursuitParams
@@ -86,7 +86,7 @@ def tune_for_path(
     boxes: dict | None = None,
     extra_starts=DEFAULT_STARTS,
 ) -> PursuitParams:
-    """Tunes the controller for one path given in pixels, as :func:`following.follow` takes it.
+    """Tunes the controller for one path given in pixels, as :func:`pipeline.follow` takes it.
 
     Follow the result with a regulated config, e.g. ``follow(path, m, params=tuned,
     config=PursuitConfig(horizon=..., regulated=True, ...))``: ``follow``'s default config is not
@@ -109,16 +109,14 @@ def tune_for_path(
         ``init`` with the TUNED fields replaced by the tuned values (Python floats); ``init`` itself
         when no iterate beat it.
     """
-    if not isinstance(occupancy_map, maps_lib.OccupancyMap):
-        raise ValueError(f"occupancy_map must be an OccupancyMap, got {type(occupancy_map).__name__}")
+    check_type(occupancy_map, maps_lib.OccupancyMap, "occupancy_map must be an OccupancyMap")
     res = occupancy_map.resolution_m if resolution_m is None else resolution_m
     check_range("tune_for_path", "resolution_m", res, 0.0, lo_open=True)
     res = float(res)
     check_range("tune_for_path", "dt", dt, 0.0, lo_open=True)
     check_int("tune_for_path", "steps", steps, lo=1)
     check_range("tune_for_path", "learning_rate", learning_rate, 0.0, lo_open=True)
-    if not isinstance(init, PursuitParams):
-        raise ValueError(f"init must be a PursuitParams, got {type(init).__name__}")
+    check_type(init, PursuitParams, "init must be a PursuitParams")
     wp = np.asarray(waypoints_px, dtype=np.float64) if np.size(waypoints_px) else np.zeros((0, 2))
     if wp.ndim != 2 or wp.shape[1] != 2:
         raise ValueError(f"waypoints_px must be an [m, 2] array of (x, y) pixels, got shape {wp.shape}")
