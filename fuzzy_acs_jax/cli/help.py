@@ -109,7 +109,7 @@ resumes (finished chunks are skipped); a folder made from another spec is refuse
   fuzzy-acs study run demo.toml --out runs/demo
   fuzzy-acs study report runs/demo --by query,q0 --plot demo.png
 
-The spec's keys are in the README ("Studies"). Bad specs exit 2 naming the key and the file,
+The spec's keys are in docs/studies.md. Bad specs exit 2 naming the key and the file,
 before anything compiles.
 """
 

@@ -70,7 +70,7 @@ def get_preset(name: str, problem: Problem | None = None, cost: str = "length") 
       "deposit scale").
     * ``default``: chosen by ``experiments/tune_default.py`` on its tuning set (the built-in map,
       the shared benchmark maps and generated 512 x 512 random maps, seeds and queries apart from
-      ``experiments/quality.py``'s; see README): textbook ACS update (acs1997), the goal term in
+      ``experiments/quality.py``'s; docs/design/colony.md): textbook ACS update (acs1997), the goal term in
       its ``excess`` form on the move graph's exact cost-to-go (``goal_metric="graph"``: the
       wavefront h joins places the move graph does not, and the ratio form ``1 / (l + h)`` goes
       flat on large maps, where no ant of 10 x 100 arrived on 512 x 512 random maps), beta3 = 8,

@@ -19,7 +19,7 @@ import numpy as np
 
 from .. import maps as maps_lib
 from .bridges import _host_moves, free_components
-from .checks import _check_point, _check_settings
+from .checks import _check_clear, _check_point, _check_settings
 from .distances import _graph_cost_to_go, _reaches, _wavefront_host
 from .terms import _device, _goal_terms, _move_terms, _rays, _segment_clearance
 from .types import MoveGraph, Problem, ProblemError
@@ -83,14 +83,16 @@ def build_problem(
     spacing, radius, robot_radius, n_rays, ray_range = _check_settings(
         occupancy, spacing, radius, robot_radius, n_rays, ray_range, contact, nodes)
     m = occupancy
+    start_xy = _check_point("start", start, m)  # off the map or in an obstacle: before the distance field
+    goal_xy = _check_point("goal", goal, m)
+    if start_xy == goal_xy:
+        raise ProblemError(f"start and goal are the same point {start_xy}")
     dist = maps_lib.distance_field(m.occupied)
     inflated = maps_lib.inflate(m.occupied, robot_radius, dist)
     if inflated.all():
         raise ProblemError(f"map {m.source!r}: no free cell is left after inflating by robot radius {robot_radius:g} px")
-    start_xy = _check_point("start", start, m, inflated, dist, robot_radius)
-    goal_xy = _check_point("goal", goal, m, inflated, dist, robot_radius)
-    if start_xy == goal_xy:
-        raise ProblemError(f"start and goal are the same point {start_xy}")
+    _check_clear("start", start_xy, inflated, dist, robot_radius)
+    _check_clear("goal", goal_xy, inflated, dist, robot_radius)
 
     node_set = nodes
     wave = _wavefront_host(inflated, goal_xy, contact=contact)

@@ -57,8 +57,8 @@ def _check_settings(occupancy, spacing, radius, robot_radius, n_rays, ray_range,
     return spacing, radius, robot_radius, n_rays, ray_range
 
 
-def _check_point(name, p, m: maps_lib.OccupancyMap, inflated, dist, robot_radius) -> tuple[int, int]:
-    """(x, y) as Python ints: integers, on the map, free and clear of the robot radius."""
+def _check_point(name, p, m: maps_lib.OccupancyMap) -> tuple[int, int]:
+    """(x, y) as Python ints: integers, on the map and free (before anything heavy is computed)."""
     try:
         ok = p is not None and len(p) == 2
     except TypeError:
@@ -73,7 +73,12 @@ def _check_point(name, p, m: maps_lib.OccupancyMap, inflated, dist, robot_radius
                            f"allowed x in [0, {m.width - 1}], y in [0, {m.height - 1}]")
     if m.occupied[y, x]:
         raise ProblemError(f"{name} ({x}, {y}) lies inside an obstacle of map {m.source!r}")
+    return x, y
+
+
+def _check_clear(name, xy, inflated, dist, robot_radius) -> None:
+    """The point (checked by :func:`_check_point`) is clear of the robot radius."""
+    x, y = xy
     if inflated[y, x]:
         raise ProblemError(f"{name} ({x}, {y}) is within the robot radius {robot_radius:g} px of an "
                            f"obstacle (its clearance is {float(dist[y, x]):.2f} px; need > {robot_radius:g})")
-    return x, y

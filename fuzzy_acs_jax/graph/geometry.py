@@ -391,25 +391,41 @@ def _feasible_pairs(free_pad: np.ndarray, pad: int, src: np.ndarray, deltas: np.
     """
     if len(src) == 0:
         return np.zeros(0, dtype=bool)
+    # each distinct offset's touched cells once (a move set repeats few offsets many times)
+    uniq, inv = np.unique(np.asarray(deltas, dtype=np.int64).reshape(-1, 2), axis=0, return_inverse=True)
+    inv = inv.reshape(-1)
     if contact == "forbidden":
-        cells = [segment_cells(dx, dy) for dx, dy in deltas]
+        cells_u = [segment_cells(int(dx), int(dy)) for dx, dy in uniq]
+        pairs_u = None
     else:
-        contacts = [segment_contacts(dx, dy) for dx, dy in deltas]
-        cells = [c for c, _ in contacts]
-    counts = np.array([len(c) for c in cells])
-    owner = np.repeat(np.arange(len(src)), counts)
-    pts = np.concatenate(cells) + src[owner] + pad  # [sum(counts), 2] (x, y) on the padded grid
+        contacts_u = [segment_contacts(int(dx), int(dy)) for dx, dy in uniq]
+        cells_u = [c for c, _ in contacts_u]
+        pairs_u = [p for _, p in contacts_u]
+    owner, cells = _ragged_rows(cells_u, inv, 2)
+    pts = cells + src[owner] + pad  # [sum(counts), 2] (x, y) on the padded grid
     free = free_pad[pts[:, 1], pts[:, 0]]
+    counts = np.array([len(c) for c in cells_u], dtype=np.int64)[inv]
     starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
     ok = np.logical_and.reduceat(free, starts)  # every segment has >= 1 cell (its source pixel)
-    if contact != "forbidden":
-        n_pairs = np.array([len(p) for _, p in contacts])
-        if n_pairs.sum():
-            p_owner = np.repeat(np.arange(len(src)), n_pairs)
-            side = np.concatenate([p for _, p in contacts]) + (src[p_owner] + pad)[:, None, :]  # [m, 2, 2]
-            squeezed = ~free_pad[side[..., 1], side[..., 0]].any(axis=1)  # both corner-only pixels blocked
-            ok &= np.bincount(p_owner[squeezed], minlength=len(src)) == 0
+    if pairs_u is not None and sum(len(p) for p in pairs_u):
+        p_owner, sides = _ragged_rows(pairs_u, inv, (2, 2))
+        side = sides + (src[p_owner] + pad)[:, None, :]  # [m, 2, 2]
+        squeezed = ~free_pad[side[..., 1], side[..., 0]].any(axis=1)  # both corner-only pixels blocked
+        ok &= np.bincount(p_owner[squeezed], minlength=len(src)) == 0
     return ok
+
+
+def _ragged_rows(per_unique, inv, row_shape):
+    """(owner int64 [m], rows [m, *row_shape]): the rows of per_unique[inv[i]] for every i, in order."""
+    row_shape = (row_shape,) if isinstance(row_shape, int) else tuple(row_shape)
+    counts_u = np.array([len(r) for r in per_unique], dtype=np.int64)
+    flat = (np.concatenate([np.asarray(r, dtype=np.int64).reshape((-1,) + row_shape) for r in per_unique])
+            if counts_u.sum() else np.zeros((0,) + row_shape, np.int64))
+    first_u = np.concatenate([[0], np.cumsum(counts_u)[:-1]])
+    counts = counts_u[inv]
+    owner = np.repeat(np.arange(len(inv)), counts)
+    within = np.arange(int(counts.sum()), dtype=np.int64) - np.repeat(np.cumsum(counts) - counts, counts)
+    return owner, flat[first_u[inv][owner] + within]
 
 
 @functools.partial(jax.jit, static_argnames=("n_rays", "ray_range", "step"))

@@ -268,3 +268,38 @@ def test_builtin_move_tables_unchanged(case, start, goal, thesis_problem):
     g = dataclasses.replace(g, nbr=g.nbr[:, :k_real])
     got = {k: (int(getattr(g, k)) if k in ("start", "goal") else _digest(getattr(g, k))) for k in GOLDEN[case]}
     assert got == GOLDEN[case]
+
+
+@pytest.mark.parametrize("contact", ["forbidden", "allowed"])
+def test_feasible_pairs_once_per_offset_equal_the_per_move_rule(contact):
+    """The collision rule for paired moves, cells computed once per distinct offset, gives the
+    per-move rule's answers (random maps, offsets repeated and not, zero-length moves included)."""
+    from fuzzy_acs_jax.baselines import feasible_pairs_per_move
+    from fuzzy_acs_jax.graph.geometry import _feasible_pairs, _padded_free, stencil_offsets
+
+    rng = np.random.default_rng(3)
+    for density in (0.05, 0.3):
+        m = maps.random_map(60, 45, density, seed=int(density * 100))
+        free_pad, pad = _padded_free(m.occupied, 13), 13
+        free = np.argwhere(~m.occupied)[:, ::-1]
+        offs = np.concatenate([stencil_offsets(1, 12.0), [[0, 0]]])
+        for n in (0, 1, 3000):
+            src = free[rng.integers(len(free), size=n)]
+            deltas = offs[rng.integers(len(offs), size=n)]
+            got = _feasible_pairs(free_pad, pad, src, deltas, contact)
+            np.testing.assert_array_equal(got, feasible_pairs_per_move(free_pad, pad, src, deltas, contact))
+            assert got.dtype == bool and got.shape == (n,)
+
+
+def test_start_off_the_map_or_in_an_obstacle_is_refused_before_the_distance_field(monkeypatch):
+    occ = np.zeros((30, 40), bool)
+    occ[10:20, 10:20] = True
+    m = maps.from_array(occ)
+    monkeypatch.setattr(build.maps_lib, "distance_field", lambda *a: pytest.fail("distance field before the check"))
+    with pytest.raises(ProblemError, match=r"start \(15, 15\) lies inside an obstacle"):
+        build.build_problem(m, (15, 15), (35, 25), spacing=2, radius=6, robot_radius=0)
+    with pytest.raises(ProblemError, match=r"goal \(40, 5\) is outside the map"):
+        build.build_problem(m, (1, 1), (40, 5), spacing=2, radius=6, robot_radius=0)
+    monkeypatch.undo()
+    with pytest.raises(ProblemError, match=r"start \(9, 15\) is within the robot radius 2 px"):
+        build.build_problem(m, (9, 15), (35, 25), spacing=2, radius=6, robot_radius=2)

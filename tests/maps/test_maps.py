@@ -73,11 +73,17 @@ def test_image_threshold_and_pgm_roundtrip(tmp_path):
         assert maps.load_map(str(p), threshold=0.3).occupied.sum() == 1
 
 
-def test_distance_field_matches_scipy():
+@pytest.mark.parametrize("density", [0.002, 0.05, 0.4])
+def test_distance_field_is_the_brute_force_minimum_bit_for_bit(density):
+    """Every pixel's distance is the float32 of the exact minimum over all obstacle pixels."""
     rng = np.random.default_rng(0)
-    occ = rng.random((37, 53)) < 0.05
-    ref = ndimage.distance_transform_edt(~occ)
-    np.testing.assert_allclose(maps.distance_field(occ), ref, rtol=1e-6, atol=1e-5)
+    occ = rng.random((37, 53)) < density
+    occ[rng.integers(37), rng.integers(53)] = True
+    oy, ox = np.nonzero(occ)
+    yy, xx = np.mgrid[:37, :53]
+    d2 = ((yy[..., None] - oy) ** 2 + (xx[..., None] - ox) ** 2).min(axis=-1)
+    np.testing.assert_array_equal(maps.distance_field(occ), np.sqrt(d2.astype(np.float64)).astype(np.float32))
+    assert np.isinf(maps.distance_field(np.zeros((4, 5), bool))).all()
 
 
 @pytest.mark.parametrize("r", [0, 1, 2.5, 6])
@@ -160,7 +166,6 @@ def test_movingai_rejects_a_grid_that_differs_from_its_header(tmp_path, height, 
 
 
 def test_generated_maps_are_reproducible_and_what_they_say(tmp_path):
-    from scipy import ndimage
 
     r = maps.random_map(64, 48, 0.2, seed=3)
     assert r.occupied.shape == (64, 48) and r.source == "random-64x48-0.2-seed3"
