@@ -394,13 +394,9 @@ def _feasible_pairs(free_pad: np.ndarray, pad: int, src: np.ndarray, deltas: np.
     # each distinct offset's touched cells once (a move set repeats few offsets many times)
     uniq, inv = np.unique(np.asarray(deltas, dtype=np.int64).reshape(-1, 2), axis=0, return_inverse=True)
     inv = inv.reshape(-1)
-    if contact == "forbidden":
-        cells_u = [segment_cells(int(dx), int(dy)) for dx, dy in uniq]
-        pairs_u = None
-    else:
-        contacts_u = [segment_contacts(int(dx), int(dy)) for dx, dy in uniq]
-        cells_u = [c for c, _ in contacts_u]
-        pairs_u = [p for _, p in contacts_u]
+    touched = [_touched(int(dx), int(dy), contact) for dx, dy in uniq]
+    cells_u = [c for c, _ in touched]
+    pairs_u = None if contact == "forbidden" else [p for _, p in touched]
     owner, cells = _ragged_rows(cells_u, inv, 2)
     pts = cells + src[owner] + pad  # [sum(counts), 2] (x, y) on the padded grid
     free = free_pad[pts[:, 1], pts[:, 0]]
@@ -413,6 +409,17 @@ def _feasible_pairs(free_pad: np.ndarray, pad: int, src: np.ndarray, deltas: np.
         squeezed = ~free_pad[side[..., 1], side[..., 0]].any(axis=1)  # both corner-only pixels blocked
         ok &= np.bincount(p_owner[squeezed], minlength=len(src)) == 0
     return ok
+
+
+@functools.lru_cache(maxsize=1 << 16)
+def _touched(dx: int, dy: int, contact: str):
+    """(cells, corner pairs) of one offset under a contact convention, computed once per process
+    (the node sets test the same offsets from many sources); read-only arrays."""
+    out = (segment_cells(dx, dy), None) if contact == "forbidden" else segment_contacts(dx, dy)
+    for a in out:
+        if a is not None:
+            a.flags.writeable = False
+    return out
 
 
 def _ragged_rows(per_unique, inv, row_shape):
