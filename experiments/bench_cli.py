@@ -35,7 +35,10 @@ import time
 
 import numpy as np
 
-from fuzzy_acs_jax.io import versions
+from fuzzy_acs_jax.util import versions
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import _results  # noqa: E402  experiments/_results.py: the results page
 
 PARTS = ("import_s", "build_s", "trace_s", "lower_s", "xla_s", "run_s", "command_s")
 
@@ -45,6 +48,7 @@ def parse_args(argv=None):
     p.add_argument("--runs", type=int, default=5, help="warm runs after the first (default 5)")
     p.add_argument("--uncached-runs", type=int, default=2, help="runs with --no-compile-cache (default 2)")
     p.add_argument("--small", action="store_true", help="the test suite's smoke run (a tiny map)")
+    _results.add_args(p)
     return p.parse_args(argv)
 
 
@@ -80,29 +84,18 @@ def row(name: str, runs: list[dict]) -> str:
             + " | ".join(f"{med[k]:.3f}" for k in PARTS) + f" | {verdicts} | {', '.join(map(str, lengths))} |")
 
 
-def main(argv=None) -> None:
-    args = parse_args(argv)
-    with tempfile.TemporaryDirectory(prefix="bench_cli_") as tmp:
-        if args.small:
-            rows = np.zeros((12, 12), int)
-            rows[2:9, 6] = 1
-            path = os.path.join(tmp, "room.txt")
-            with open(path, "w") as f:
-                f.write("\n".join(" ".join(map(str, r)) for r in rows))
-            plan_args = [path, "--start", "1", "1", "--goal", "10", "10", "--spacing", "1", "--radius", "3",
-                         "--ants", "2", "--iters", "3"]
-            n_warm, n_off = 1, 0
-            what = "a 12 x 12 matrix map, 2 ants x 3 iterations (smoke run)"
-        else:
-            plan_args = []
-            n_warm, n_off = args.runs, args.uncached_runs
-            what = "the built-in map, the CLI's defaults (default preset, seed 0)"
-        cache = os.path.join(tmp, "cache")
-        out = os.path.join(tmp, "plan.json")
-        first = run_plan(plan_args, out, cache)
-        warm = [run_plan(plan_args, out, cache) for _ in range(n_warm)]
-        off = [run_plan(plan_args, out, None) for _ in range(n_off)]
+def small_map(tmp: str) -> list[str]:
+    """The smoke run's ``plan`` arguments: a 12 x 12 matrix map written to ``tmp``."""
+    rows = np.zeros((12, 12), int)
+    rows[2:9, 6] = 1
+    path = os.path.join(tmp, "room.txt")
+    with open(path, "w") as f:
+        f.write("\n".join(" ".join(map(str, r)) for r in rows))
+    return [path, "--start", "1", "1", "--goal", "10", "10", "--spacing", "1", "--radius", "3", "--ants", "2",
+            "--iters", "3"]
 
+
+def print_table(what, first, warm, off):
     v = versions()
     print(f"## CLI start-up ({v['device']}, {os.cpu_count()} cores, {platform.processor() or platform.machine()})")
     print()
@@ -120,6 +113,40 @@ def main(argv=None) -> None:
     no_cache = f"{statistics.median(r['wall_s'] for r in off):.2f} s" if off else "not run"
     print(f"plan warm: median {statistics.median(r['wall_s'] for r in warm):.2f} s wall "
           f"(first run {first['wall_s']:.2f} s, no cache {no_cache})")
+
+
+def headline(first, warm, off):
+    """(header, rows): the wall time of each case, with its import and colony-program parts."""
+    def cells(name, runs):
+        med = lambda k: statistics.median(r["timing"].get(k, 0.0) for r in runs)  # noqa: E731
+        return (name, len(runs), f"{statistics.median(r['wall_s'] for r in runs):.2f}", f"{med('import_s'):.2f}",
+                f"{med('trace_s') + med('lower_s') + med('xla_s'):.2f}")
+    rows = [cells("first run (empty cache folder)", [first]), cells("warm (the same folder)", warm)]
+    rows += [cells("no cache (--no-compile-cache)", off)] if off else []
+    return ("case", "runs", "wall (s, median)", "imports (s)", "trace + lower + XLA (s)"), rows
+
+
+def main(argv=None) -> None:
+    args = parse_args(argv)
+    with tempfile.TemporaryDirectory(prefix="bench_cli_") as tmp:
+        if args.small:
+            plan_args = small_map(tmp)
+            n_warm, n_off = 1, 0
+            what = "a 12 x 12 matrix map, 2 ants x 3 iterations (smoke run)"
+        else:
+            plan_args = []
+            n_warm, n_off = args.runs, args.uncached_runs
+            what = "the built-in map, the CLI's defaults (default preset, seed 0)"
+        cache = os.path.join(tmp, "cache")
+        out = os.path.join(tmp, "plan.json")
+        first = run_plan(plan_args, out, cache)
+        warm = [run_plan(plan_args, out, cache) for _ in range(n_warm)]
+        off = [run_plan(plan_args, out, None) for _ in range(n_off)]
+    with _results.recorded() as rec:
+        print_table(what, first, warm, off)
+    _results.write_results("bench_cli", [(None, rec.getvalue())], headline(first, warm, off),
+                           title="CLI start-up: `fuzzy-acs plan`, first run and warm",
+                           folder=_results.results_folder(args, args.small), script=__file__, argv=argv)
 
 
 if __name__ == "__main__":

@@ -6,7 +6,7 @@ versions; the last two lines read ``speedup vs numpy at batch 1024: N.Nx`` and
 ``speedup vs numba (parallel) at batch 1024: N.Nx`` (JAX batch 1024 colonies / s over the Numba
 prange colonies / s, thesis workload).
 
-Numba baseline (``reference_numba.py``, skipped with ``--skip-numba``): the same colony as plain
+Numba baseline (``fuzzy_acs_jax/baselines/numba_colony.py``, skipped with ``--skip-numba``): the same colony as plain
 ``@numba.njit`` loops in float64 on the same move table and the same attractiveness (computed
 once, outside the timing: the heuristic build is shared, the colony loop is compared). Rows: one
 colony at a time on one core, and ``--numba-batch`` colonies (default 1024, the JAX batch's seed
@@ -18,7 +18,7 @@ ratio rows, and a check per workload that every baseline gives the JAX colony's 
 distribution (medians, quartiles, a two-sided Mann-Whitney p-value when scipy is installed).
 
 Method: every JAX number is measured after a warm-up call, with ``block_until_ready``; compile
-time is measured apart (``lower().compile()``). The NumPy reference (``reference_numpy.py``) runs
+time is measured apart (``lower().compile()``). The NumPy reference (``fuzzy_acs_jax/baselines/numpy_colony.py``) runs
 ``--numpy-colonies`` colonies with different seeds in the same process. Candidate evaluations:
 *nominal* = what the batched program computes (colonies x iterations x ants x cap x padded slots),
 *useful* = the moves the ants really made x the feasible slots of the node they left (mean K).
@@ -31,6 +31,7 @@ Run: ``python experiments/bench_planner.py`` (about 7 minutes on 2 cores; ``--sk
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import os
 import platform
@@ -43,9 +44,15 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from fuzzy_acs_jax import colony, maps, presets, problem
-from fuzzy_acs_jax.io import versions
-from fuzzy_acs_jax.reference_numpy import solve_numpy
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+import _results  # noqa: E402  experiments/_results.py: the results page
+
+from fuzzy_acs_jax import colony, maps
+from fuzzy_acs_jax.baselines import solve_numpy
+from fuzzy_acs_jax.colony import presets
+from fuzzy_acs_jax.graph import build
+from fuzzy_acs_jax.util import versions
 
 THESIS_ROW = ("| run | time per call (s) | compile (s) | colonies / s | candidates / s, nominal | candidates / s, useful "
               "| peak RSS (MB) | vs NumPy | median length (px) |")
@@ -91,7 +98,7 @@ def big_problem():
         cx, cy, r = rng.integers(20, 492), rng.integers(20, 492), rng.integers(6, 22)
         occ |= (xx - cx) ** 2 + (yy - cy) ** 2 <= r * r
     occ[:12, :12] = occ[-12:, -12:] = False
-    return problem.build_problem(maps.from_array(occ), (4, 4), (507, 507), spacing=4, radius=40, robot_radius=2)
+    return build.build_problem(maps.from_array(occ), (4, 4), (507, 507), spacing=4, radius=40, robot_radius=2)
 
 
 def big_case(args) -> dict:
@@ -120,19 +127,23 @@ def big_case(args) -> dict:
     return out
 
 
-def jax_rows(prob, params, config, batches, repeat_one=3, warm_batch=True) -> dict:
-    """JAX timings: one colony (warm), and the batched solver at each batch (compile apart; with
-    ``warm_batch=False`` the first call of the compiled batch is the timed one). The 512 x 512 batch
-    is warm too, like the Numba batch beside it: its first call also pays the first touch of ~3 GB of
-    new pheromone and output buffers, which in this VM varied between runs from 70 to 240 ms a colony."""
+def jax_one(prob, params, config, repeat: int):
+    """One colony: compile apart (``lower().compile()``), a warm-up call, then the best of
+    ``repeat`` calls: (s, compile s, the last result)."""
     g = prob.graph
     t = time.perf_counter()
     compiled = colony.make_solver(config).lower(g, params, jax.random.key(0)).compile()
     compile_one = time.perf_counter() - t
     jax.block_until_ready(compiled(g, params, jax.random.key(0)))
-    one, out1 = timed(lambda: compiled(g, params, jax.random.key(1)), repeat=repeat_one)
-    res = {"one_s": one, "compile_one_s": compile_one, "one_length": float(out1.best_length),
-           "batch": {}, "lengths": {}}
+    one, out1 = timed(lambda: compiled(g, params, jax.random.key(1)), repeat=repeat)
+    return one, compile_one, out1
+
+
+def jax_batches(prob, params, config, batches, warm_batch=True):
+    """The batched solver at each batch, compile apart (with ``warm_batch=False`` the first call of
+    the compiled batch is the timed one): ({batch: s, compile_s, moves, peak_rss_mb}, {batch: lengths})."""
+    g = prob.graph
+    timing, lengths = {}, {}
     for b in batches:
         keys = jax.vmap(jax.random.key)(jnp.arange(b))
         t = time.perf_counter()
@@ -140,10 +151,22 @@ def jax_rows(prob, params, config, batches, repeat_one=3, warm_batch=True) -> di
         c_time = time.perf_counter() - t
         if warm_batch:
             jax.block_until_ready(comp(g, params, keys))
-        dt, out = timed(lambda: comp(g, params, keys), repeat=2 if b <= 64 and warm_batch else 1)
-        res["batch"][b] = {"s": dt, "compile_s": c_time, "moves": float(np.sum(np.asarray(out.moves)))}
-        res["lengths"][b] = np.asarray(out.best_length, np.float64)
-    return res
+        dt, out = timed(functools.partial(comp, g, params, keys), repeat=2 if b <= 64 and warm_batch else 1)
+        timing[b] = {"s": dt, "compile_s": c_time, "moves": float(np.sum(np.asarray(out.moves))),
+                     "peak_rss_mb": peak_rss_mb()}
+        lengths[b] = np.asarray(out.best_length, np.float64)
+    return timing, lengths
+
+
+def jax_rows(prob, params, config, batches, repeat_one=3, warm_batch=True) -> dict:
+    """JAX timings: one colony (warm), and the batched solver at each batch (:func:`jax_batches`).
+    The 512 x 512 batch is warm too, like the Numba batch beside it: its first call also pays the
+    first touch of ~3 GB of new pheromone and output buffers, which in this VM varied between runs
+    from 70 to 240 ms a colony."""
+    one, compile_one, out1 = jax_one(prob, params, config, repeat_one)
+    batch, lengths = jax_batches(prob, params, config, batches, warm_batch)
+    return {"one_s": one, "compile_one_s": compile_one, "one_length": float(out1.best_length),
+            "batch": batch, "lengths": lengths}
 
 
 def numba_rows(prob, params, config, n_serial: int, n_batch: int) -> dict:
@@ -151,7 +174,7 @@ def numba_rows(prob, params, config, n_serial: int, n_batch: int) -> dict:
     at a time and ``n_batch`` colonies with prange (seeds 0 .. n_batch - 1)."""
     import numba
 
-    from fuzzy_acs_jax import reference_numba as rn
+    from fuzzy_acs_jax.baselines import numba_colony as rn
 
     args = rn.prepare(prob, params, config)  # the shared heuristic build, outside the timing
     one, par, _ = rn.kernels()
@@ -241,7 +264,7 @@ def median_len(x) -> str:
     return f"{np.median(x[np.isfinite(x)]):.2f}" if np.isfinite(x).any() else "-"
 
 
-def main():
+def parse_args(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--batches", type=int, nargs="+", default=[1, 64, 1024])
     ap.add_argument("--numpy-colonies", type=int, default=10)
@@ -257,59 +280,36 @@ def main():
     ap.add_argument("--big-batch", type=int, default=64, help="JAX batch on the 512 x 512 map (0 = none)")
     ap.add_argument("--big-numba-batch", type=int, default=64, help="Numba prange colonies on the 512 x 512 map")
     ap.add_argument("--big-numba-serial", type=int, default=2, help="Numba one-at-a-time colonies on the 512 x 512 map")
-    args = ap.parse_args()
-    if args.big_case:
-        print(json.dumps(big_case(args)))
-        return
+    _results.add_args(ap)
+    return ap.parse_args(argv)
 
-    prob = problem.build_problem(maps.builtin_map(), maps.THESIS_START, maps.THESIS_GOAL,
-                                 spacing=10, radius=150, robot_radius=10)
-    pre = presets.get_preset("thesis")
-    params, config = pre.params, pre.config
-    if args.iters:
-        config = config.replace(n_iters=args.iters)
-    g = prob.graph
-    kp = -(-prob.n_slots // config.roulette_block) * config.roulette_block  # the roulette pads each row to this
-    mean_k = float(np.mean(np.sum(np.asarray(g.nbr) >= 0, axis=1)))
-    rows = []
 
-    # One colony: compile apart, then warm.
+def numpy_reference(prob, params, config, n: int):
+    """The NumPy reference, ``n`` colonies with seeds 0 .. n - 1 in this process: (s per colony,
+    moves in all, lengths)."""
     t = time.perf_counter()
-    compiled = colony.make_solver(config).lower(g, params, jax.random.key(0)).compile()
-    compile_one = time.perf_counter() - t
-    jax.block_until_ready(compiled(g, params, jax.random.key(0)))
-    warm_one, out1 = timed(lambda: compiled(g, params, jax.random.key(1)), repeat=5)
-
-    # NumPy reference, same process, several seeds.
-    t = time.perf_counter()
-    np_moves = 0
-    np_lengths = []
-    for s in range(args.numpy_colonies):
+    moves, lengths = 0, []
+    for s in range(n):
         ref = solve_numpy(prob, params, config, seed=s)
-        np_moves += ref["moves"]
-        np_lengths.append(ref["best_length"])
-    np_time = (time.perf_counter() - t) / args.numpy_colonies
+        moves += ref["moves"]
+        lengths.append(ref["best_length"])
+    return (time.perf_counter() - t) / n, moves, lengths
+
+
+def thesis_workload(prob, params, config, args, kp, mean_k) -> dict:
+    """The thesis workload's rows: NumPy, JAX one colony and batches, Numba; with what the
+    report's other lines need."""
+    warm_one, compile_one, out1 = jax_one(prob, params, config, repeat=5)
+    np_time, np_moves, np_lengths = numpy_reference(prob, params, config, args.numpy_colonies)
     np_rate = 1.0 / np_time
     rss_before_batches = peak_rss_mb()
-
-    batch_rates = {}
-    batch_lengths = {}
-    batch_useful = {}
-    for b in args.batches:
-        keys = jax.vmap(jax.random.key)(jnp.arange(b))
-        t = time.perf_counter()
-        comp = colony.make_solver(config, batched=True).lower(g, params, keys).compile()
-        c_time = time.perf_counter() - t
-        jax.block_until_ready(comp(g, params, keys))
-        dt, out = timed(lambda: comp(g, params, keys), repeat=2 if b <= 64 else 1)
-        moves = float(np.sum(np.asarray(out.moves)))
-        nominal = b * config.n_iters * config.n_ants * config.max_steps * kp
-        useful = moves * mean_k
-        batch_rates[b] = b / dt
-        batch_useful[b] = useful / dt
-        batch_lengths[b] = np.asarray(out.best_length, np.float64)
-        rows.append((f"JAX, batch {b}", f"{dt:.3f}", f"{c_time:.2f}", f"{b / dt:.1f}", f"{nominal / dt:.2e}",
-                     f"{useful / dt:.2e}", f"{peak_rss_mb():.0f}", f"{b / dt / np_rate:.1f}x",
+    batches, batch_lengths = jax_batches(prob, params, config, args.batches)
+    rows, batch_rates, batch_useful = [], {}, {}
+    for b, r in batches.items():
+        dt, nominal, useful = r["s"], b * config.n_iters * config.n_ants * config.max_steps * kp, r["moves"] * mean_k
+        batch_rates[b], batch_useful[b] = b / dt, useful / dt
+        rows.append((f"JAX, batch {b}", f"{dt:.3f}", f"{r['compile_s']:.2f}", f"{b / dt:.1f}", f"{nominal / dt:.2e}",
+                     f"{useful / dt:.2e}", f"{r['peak_rss_mb']:.0f}", f"{b / dt / np_rate:.1f}x",
                      median_len(batch_lengths[b])))
     np_useful = np_moves / args.numpy_colonies * mean_k / np_time
     rows.insert(0, (f"NumPy reference, 1 colony (mean of {args.numpy_colonies} seeds)", f"{np_time:.3f}", "-",
@@ -330,8 +330,13 @@ def main():
                         f"{nb_rate / np_rate:.1f}x", median_len(nb["lengths"])))
     fr = fused_rate()
     rows.append(("fused JAX op (this machine's ceiling)", "-", "-", "-", f"{fr:.2e} elements / s", "-", "-", "-", "-"))
+    return dict(rows=rows, batch_rates=batch_rates, batch_useful=batch_useful, batch_lengths=batch_lengths,
+                np_lengths=np_lengths, np_rate=np_rate, one_rate=1 / warm_one, nb=nb, fused=fr)
 
-    # The default preset's workload on the built-in map.
+
+def other_workloads(prob, args):
+    """The default preset's workload on the built-in map (in this process) and the 512 x 512 map
+    case (in its own process, so that its peak RSS is its own): (default or None, big or None)."""
     dflt = None
     if args.default_batch:
         dpre = presets.get_preset("default", prob)
@@ -339,7 +344,6 @@ def main():
         dflt = {"config": dconfig, "jax": jax_rows(prob, dpre.params, dconfig, [args.default_batch])}
         if not args.skip_numba:
             dflt["numba"] = numba_rows(prob, dpre.params, dconfig, args.numba_colonies, args.numba_batch)
-
     big = None
     if not args.skip_big:
         cmd = [sys.executable, os.path.abspath(__file__), "--big-case", "--big-batch", str(args.big_batch),
@@ -348,7 +352,10 @@ def main():
         cmd += ["--iters", str(args.iters)] if args.iters else []
         proc = subprocess.run(cmd, capture_output=True, text=True)
         big = json.loads(proc.stdout.strip().splitlines()[-1]) if proc.returncode == 0 else {"error": proc.stderr[-500:]}
+    return dflt, big
 
+
+def print_thesis_table(prob, config, kp, mean_k, th, big):
     v = versions()
     print(f"## Planner benchmark ({v['device']}, {os.cpu_count()} cores, {platform.processor() or platform.machine()})")
     print()
@@ -358,7 +365,7 @@ def main():
     print()
     print(THESIS_ROW)
     print("|---|---|---|---|---|---|---|---|---|")
-    for r in rows:
+    for r in th["rows"]:
         print("| " + " | ".join(r) + " |")
     if big is not None:
         if "error" in big:
@@ -368,8 +375,13 @@ def main():
                   f"| - | - | {big['n_nodes']} nodes x K = {big['n_slots']} | success {big['success']} | {big['peak_rss_mb']:.0f} | - "
                   f"| {big['length']:.2f} |")
     print()
-    checks = [distribution_line("thesis workload", {f"JAX batch {b}": batch_lengths[b] for b in args.batches[-1:]}
-                                | {f"NumPy ({args.numpy_colonies})": np_lengths}
+
+
+def print_workloads(args, config, th, dflt, big) -> list[str]:
+    """The Numba-vs-JAX rows of the default preset's workloads; returns the check lines."""
+    nb = th["nb"]
+    checks = [distribution_line("thesis workload", {f"JAX batch {b}": th["batch_lengths"][b] for b in args.batches[-1:]}
+                                | {f"NumPy ({args.numpy_colonies})": th["np_lengths"]}
                                 | ({f"Numba prange ({nb['batch_n']})": nb["lengths"]} if nb else {}))]
     wl = []
     if dflt is not None:
@@ -379,26 +391,32 @@ def main():
         bj["batch"] = {int(k): v for k, v in bj["batch"].items()}
         bn = dict(big["numba"], lengths=np.asarray(big["numba_lengths"])) if "numba" in big else None
         wl.append(("default preset, 512 x 512 map", bj, bn, args.big_batch, big))
-    if wl:
-        print("Numba vs JAX on the default preset's workload (acs1997, backtracking walk, drop/move local search); "
-              "time per colony, warm; compile apart (Numba: or the load from its on-disk cache):")
-        print()
-        print("| run | ms per colony | colonies / s | compile (s) | median length (px) |")
-        print("|---|---|---|---|---|")
-        for label, jx, nbd, b, cfg in wl:
-            for r in ratio_rows(label, jx, nbd, b):
-                print("| " + " | ".join(r) + " |")
-            checks.append(distribution_line(label, {f"JAX batch {b}": jx["lengths"][b]}
-                                            | ({f"Numba prange ({nbd['batch_n']})": nbd["lengths"]} if nbd else {})))
-        print()
-        for label, jx, nbd, b, cfg in wl:
-            steps = (cfg.max_steps, cfg.walk_budget, cfg.n_iters) if not isinstance(cfg, dict) else (
-                cfg["max_steps"], cfg["walk_budget"], cfg["n_iters"])
-            print(f"{label}: cap {steps[0]}, walk budget {steps[1]} steps, {steps[2]} iterations, {config.n_ants} ants")
-        print()
+    if not wl:
+        return checks
+    print("Numba vs JAX on the default preset's workload (acs1997, backtracking walk, drop/move local search); "
+          "time per colony, warm; compile apart (Numba: or the load from its on-disk cache):")
+    print()
+    print("| run | ms per colony | colonies / s | compile (s) | median length (px) |")
+    print("|---|---|---|---|---|")
+    for label, jx, nbd, b, _cfg in wl:
+        for r in ratio_rows(label, jx, nbd, b):
+            print("| " + " | ".join(r) + " |")
+        checks.append(distribution_line(label, {f"JAX batch {b}": jx["lengths"][b]}
+                                        | ({f"Numba prange ({nbd['batch_n']})": nbd["lengths"]} if nbd else {})))
+    print()
+    for label, _jx, _nbd, _b, cfg in wl:
+        steps = (cfg.max_steps, cfg.walk_budget, cfg.n_iters) if not isinstance(cfg, dict) else (
+            cfg["max_steps"], cfg["walk_budget"], cfg["n_iters"])
+        print(f"{label}: cap {steps[0]}, walk budget {steps[1]} steps, {steps[2]} iterations, {config.n_ants} ants")
+    print()
+    return checks
+
+
+def print_footer(checks, th):
     for line in checks:
         print(line)
     print()
+    fr, batch_useful, batch_rates, nb = th["fused"], th["batch_useful"], th["batch_rates"], th["nb"]
     if 1024 in batch_useful:
         print(f"JAX batch 1024 reaches {batch_useful[1024] / fr:.1%} of the fused-op ceiling "
               f"(useful candidates / s {batch_useful[1024]:.2e} over {fr:.2e} fused elements / s)")
@@ -408,9 +426,51 @@ def main():
           "candidate the step is a few gathers (weight row, neighbour row, visited flags), an exp and a "
           "two-level roulette, which run below the fused-op ceiling because gathers do not vectorise as well.")
     print()
-    print(f"speedup vs numpy at batch 1024: {batch_rates.get(1024, float('nan')) / np_rate:.1f}x")
+    print(f"speedup vs numpy at batch 1024: {batch_rates.get(1024, float('nan')) / th['np_rate']:.1f}x")
     nb_rate = nb["batch_n"] / nb["batch_s"] if nb else float("nan")
     print(f"speedup vs numba (parallel) at batch 1024: {batch_rates.get(1024, float('nan')) / nb_rate:.1f}x")
+
+
+def headline(th, dflt, big, args):
+    """(header, rows): colonies / s per workload and implementation (the tables' rows, in short)."""
+    nb = th["nb"]
+    b = max(th["batch_rates"])
+    rows = [("thesis preset", f"{th['np_rate']:.1f}", f"{th['one_rate']:.1f}", f"{th['batch_rates'][b]:.1f} (batch {b})",
+             f"{nb['batch_n'] / nb['batch_s']:.1f}" if nb else "-")]
+    work = [("default preset", dflt and dflt["jax"], dflt and dflt.get("numba"), args.default_batch)]
+    if big is not None and "jax" in big:
+        work.append(("default preset, 512 x 512 map", big["jax"], big.get("numba"), args.big_batch))
+    for label, jx, nbd, batch in work:
+        if not jx:
+            continue
+        jb = jx["batch"].get(batch, jx["batch"].get(str(batch)))  # the 512 x 512 case's keys come back as text
+        rows.append((label, "-", f"{1 / jx['one_s']:.1f}", f"{batch / jb['s']:.1f} (batch {batch})",
+                     f"{nbd['batch_n'] / nbd['batch_s']:.1f}" if nbd else "-"))
+    return ("workload (colonies / s)", "NumPy", "JAX, one colony", "JAX, batched", "Numba, prange over colonies"), rows
+
+
+def main(argv=None):
+    args = parse_args(argv)
+    if args.big_case:
+        print(json.dumps(big_case(args)))
+        return
+    prob = build.build_problem(maps.builtin_map(), maps.THESIS_START, maps.THESIS_GOAL,
+                               spacing=10, radius=150, robot_radius=10)
+    pre = presets.get_preset("thesis")
+    params, config = pre.params, pre.config
+    if args.iters:
+        config = config.replace(n_iters=args.iters)
+    kp = -(-prob.n_slots // config.roulette_block) * config.roulette_block  # the roulette pads each row to this
+    mean_k = float(np.mean(np.sum(np.asarray(prob.graph.nbr) >= 0, axis=1)))
+    th = thesis_workload(prob, params, config, args, kp, mean_k)
+    dflt, big = other_workloads(prob, args)
+    with _results.recorded() as rec:
+        print_thesis_table(prob, config, kp, mean_k, th, big)
+        checks = print_workloads(args, config, th, dflt, big)
+        print_footer(checks, th)
+    _results.write_results("bench_planner", [(None, rec.getvalue())], headline(th, dflt, big, args),
+                           title="Planner benchmark: JAX colonies against NumPy and Numba",
+                           folder=_results.results_folder(args), script=__file__, argv=argv)
 
 
 if __name__ == "__main__":

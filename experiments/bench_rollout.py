@@ -10,7 +10,7 @@ integrator, the thesis robot's wheel limits, the default parameters, no map):
 * JAX, ``jax.jit(jax.vmap(rollout))`` over start poses and paths, one device;
 * JAX, ``rollout_batch`` (the same code with the robots on the minor axis), one device;
 * JAX, ``rollout_batch`` with the robots sharded over ``--cpu-devices`` host devices (one call);
-* NumPy loop: ``reference_pursuit_numpy.simulate_loop``, one robot at a time (the shape of
+* NumPy loop: ``fuzzy_acs_jax.baselines.numpy_pursuit.simulate_loop``, one robot at a time (the shape of
   MATLAB's example), stopping at the goal as MATLAB's ``while`` does; only ``--loop-robots``
   robots are timed and the total is scaled to all robots (said so in the table);
 * NumPy vectorised: ``simulate_vectorized`` across all robots, until all are done or the horizon.
@@ -28,6 +28,9 @@ import os
 import sys
 import time
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import _results  # noqa: E402  experiments/_results.py: the results page
+
 
 def _parse():
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -38,6 +41,7 @@ def _parse():
     p.add_argument("--cpu-devices", type=int, default=os.cpu_count() or 1)
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--seed", type=int, default=0)
+    _results.add_args(p)
     return p.parse_args()
 
 
@@ -58,10 +62,8 @@ import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 from jax.sharding import AxisType, NamedSharding, PartitionSpec  # noqa: E402
 
-from fuzzy_acs_jax import reference_pursuit_numpy as ref  # noqa: E402
-from fuzzy_acs_jax.controller import PursuitConfig, PursuitParams  # noqa: E402
-from fuzzy_acs_jax.rollout import rollout, rollout_batch  # noqa: E402
-from fuzzy_acs_jax.kinematics import DiffDrive  # noqa: E402
+from fuzzy_acs_jax.baselines import numpy_pursuit as ref
+from fuzzy_acs_jax.pursuit import DiffDrive, PursuitConfig, PursuitParams, rollout, rollout_batch
 
 
 def make_problem(n: int, m: int, seed: int):
@@ -180,46 +182,56 @@ def main():
     same_shard = None if m_shard is None else bool(np.array_equal(np.asarray(m_shard.steps), steps_jax))
     loop_match = float(np.mean(np.asarray(loop_steps) == steps_jax[:k]))
 
-    dev = jax.devices()[0]
-    print(f"# bench_rollout: {n} rollouts x {t_steps} steps (max_waypoints {m})\n")
-    print(
-        f"device: {dev.platform} ({dev.device_kind}), {n_dev} device(s) visible, "
-        f"{os.cpu_count()} CPU cores; jax {jax.__version__}, numpy {np.__version__}; "
-        f"python {sys.version.split()[0]}\n"
-    )
-    robot_steps = n * t_steps
-    print("| method | run time [s] | compile [s] | us / robot-step | speedup vs NumPy loop | speedup vs NumPy vectorised |")
-    print("|---|---:|---:|---:|---:|---:|")
-    for name, t_run, t_comp in rows:
+    with _results.recorded() as rec:
+        dev = jax.devices()[0]
+        print(f"# bench_rollout: {n} rollouts x {t_steps} steps (max_waypoints {m})\n")
         print(
-            f"| {name} | {t_run:.3f} | {t_comp:.2f} | {1e6 * t_run / robot_steps:.3f} | "
-            f"{t_loop / t_run:.0f}x | {t_vec / t_run:.1f}x |"
+            f"device: {dev.platform} ({dev.device_kind}), {n_dev} device(s) visible, "
+            f"{os.cpu_count()} CPU cores; jax {jax.__version__}, numpy {np.__version__}; "
+            f"python {sys.version.split()[0]}\n"
         )
-    print(
-        f"| NumPy vectorised over {n} robots (until all done) | {t_vec:.3f} | - | "
-        f"{1e6 * t_vec / robot_steps:.3f} | {t_loop / t_vec:.1f}x | 1.0x |"
-    )
-    print(
-        f"| NumPy loop, one robot at a time ({k} robots timed: {t_loop_subset:.2f} s, scaled x{n / k:g}) "
-        f"| {t_loop:.1f} | - | {1e6 * t_loop / robot_steps:.3f} | 1x | {t_vec / t_loop:.2f}x |"
-    )
-    print()
-    print(
-        f"Robots reaching the goal within the horizon: {np.mean(m_batch.reached):.1%}; mean steps "
-        f"driven {np.mean(steps_jax):.0f} of {t_steps} (the NumPy loop stops at the goal, JAX "
-        f"always runs the full horizon). Loop subset mean steps {np.mean(loop_steps):.0f}."
-    )
-    print(
-        f"Agreement: step counts JAX (f32) == NumPy vectorised (f64) for {same_steps:.1%} of "
-        f"robots; == NumPy loop for {loop_match:.0%} of the timed subset; vmap == rollout_batch: "
-        f"{same_vmap}; sharded == single device: {same_shard}."
-    )
-    print(
-        "\nMethod: best of "
-        f"{ARGS.repeats} runs after a warm-up, `block_until_ready`; compile = `lower().compile()`; "
-        "the `us / robot-step` column divides by robots x horizon for every row (the NumPy rows "
-        "stop early at the goal, so they are credited with steps they did not run)."
-    )
+        robot_steps = n * t_steps
+        print("| method | run time [s] | compile [s] | us / robot-step | speedup vs NumPy loop | speedup vs NumPy vectorised |")
+        print("|---|---:|---:|---:|---:|---:|")
+        for name, t_run, t_comp in rows:
+            print(
+                f"| {name} | {t_run:.3f} | {t_comp:.2f} | {1e6 * t_run / robot_steps:.3f} | "
+                f"{t_loop / t_run:.0f}x | {t_vec / t_run:.1f}x |"
+            )
+        print(
+            f"| NumPy vectorised over {n} robots (until all done) | {t_vec:.3f} | - | "
+            f"{1e6 * t_vec / robot_steps:.3f} | {t_loop / t_vec:.1f}x | 1.0x |"
+        )
+        print(
+            f"| NumPy loop, one robot at a time ({k} robots timed: {t_loop_subset:.2f} s, scaled x{n / k:g}) "
+            f"| {t_loop:.1f} | - | {1e6 * t_loop / robot_steps:.3f} | 1x | {t_vec / t_loop:.2f}x |"
+        )
+        print()
+        print(
+            f"Robots reaching the goal within the horizon: {np.mean(m_batch.reached):.1%}; mean steps "
+            f"driven {np.mean(steps_jax):.0f} of {t_steps} (the NumPy loop stops at the goal, JAX "
+            f"always runs the full horizon). Loop subset mean steps {np.mean(loop_steps):.0f}."
+        )
+        print(
+            f"Agreement: step counts JAX (f32) == NumPy vectorised (f64) for {same_steps:.1%} of "
+            f"robots; == NumPy loop for {loop_match:.0%} of the timed subset; vmap == rollout_batch: "
+            f"{same_vmap}; sharded == single device: {same_shard}."
+        )
+        print(
+            "\nMethod: best of "
+            f"{ARGS.repeats} runs after a warm-up, `block_until_ready`; compile = `lower().compile()`; "
+            "the `us / robot-step` column divides by robots x horizon for every row (the NumPy rows "
+            "stop early at the goal, so they are credited with steps they did not run)."
+        )
+    us = lambda t: f"{1e6 * t / (n * t_steps):.3f}"  # noqa: E731
+    head = [(name, f"{t_run:.3f}", us(t_run), f"{t_vec / t_run:.1f}x") for name, t_run, _ in rows]
+    head += [(f"NumPy vectorised over {n} robots", f"{t_vec:.3f}", us(t_vec), "1.0x"),
+             ("NumPy loop, one robot at a time (scaled)", f"{t_loop:.1f}", us(t_loop), f"{t_vec / t_loop:.2f}x")]
+    _results.write_results(
+        "bench_rollout", [(None, rec.getvalue())],
+        (("method", "run time (s)", "us / robot-step", "vs NumPy vectorised"), head),
+        title=f"Rollout benchmark: {n} pure-pursuit rollouts x {t_steps} steps", folder=_results.results_folder(ARGS),
+        script=__file__)
 
 
 if __name__ == "__main__":

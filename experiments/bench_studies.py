@@ -55,26 +55,44 @@ import contextlib
 import json
 import os
 import platform
-import re
 import signal
-import socket
-import subprocess
 import sys
 import tempfile
-import threading
 import time
 
 import jax
 import numpy as np
 import pandas as pd
 
-from fuzzy_acs_jax.io import versions
-from fuzzy_acs_jax.study import DEFAULT_MEMORY_GB, colony_bytes, load_results, plan_layout, run_study
-from fuzzy_acs_jax.study_report import summarize
-from fuzzy_acs_jax.study_spec import Query, StudySpec, resolve
-from fuzzy_acs_jax.sweep import sweep
+from fuzzy_acs_jax.study import (
+    DEFAULT_MEMORY_GB,
+    Query,
+    StudySpec,
+    colony_bytes,
+    load_results,
+    plan_layout,
+    resolve,
+    run_study,
+    summarize,
+    sweep,
+)
+from fuzzy_acs_jax.util import versions
 
 HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+import _results  # noqa: E402  experiments/_results.py: the results page
+from _study_procs import (  # noqa: E402  experiments/_study_procs.py: the subprocesses
+    BASELINE,
+    Child,
+    KillRun,
+    cli,
+    free_port,
+    last_run,
+    note,
+    same_table,
+    stop_children,
+)
+
 SHARED = os.path.normpath(os.path.join(HERE, "..", "..", "shared", "maps"))
 
 # label, map file, scenario file, spacing, radius, scenario rows (0-based): 500 - 820 nodes each
@@ -89,7 +107,6 @@ SUB_CASE = 1  # the subprocess study: random-32-32-20 (one bucket)
 GRID = {"q0": [0.5, 0.9], "alpha": [1.0, 2.0]}
 PRESET = "thesis"
 SUB_CHUNKS = 6  # about this many chunks for the subprocess study
-CHUNK_FILE = re.compile(r"chunk-\d+\.parquet")
 
 
 def query(maps_dir, case, n_rows=None) -> Query:
@@ -112,164 +129,6 @@ def toml_text(spec: StudySpec) -> str:
         lines += ["", "[[query]]", f"map = {j(q.map)}", f"scen = {j(q.scen)}", f"scen_rows = {j(list(q.scen_rows))}",
                   f"spacing = {q.spacing}", f"radius = {q.radius!r}", f"robot_radius = {q.robot_radius!r}"]
     return "\n".join(lines) + "\n"
-
-
-# ----------------------------------------------------------------------------------------------
-# Subprocesses
-# ----------------------------------------------------------------------------------------------
-T0 = time.perf_counter()
-
-
-def note(text: str) -> None:
-    """A progress line on stderr, with the seconds since the start."""
-    print(f"  [{time.perf_counter() - T0:5.1f} s] {text}", file=sys.stderr, flush=True)
-
-
-def cli() -> list[str]:
-    exe = os.path.join(os.path.dirname(sys.executable), "fuzzy-acs")
-    if os.path.exists(exe):
-        return [exe]
-    return [sys.executable, "-c", "import sys; from fuzzy_acs_jax.cli import main; sys.exit(main())"]
-
-
-def child_env(cache_dir=None) -> dict:
-    env = dict(os.environ)
-    env.pop("JAX_NUM_CPU_DEVICES", None)
-    flags = re.sub(r"--xla_force_host_platform_device_count=\S+", "", env.get("XLA_FLAGS", "")).strip()
-    if flags:
-        env["XLA_FLAGS"] = flags
-    else:
-        env.pop("XLA_FLAGS", None)
-    env.setdefault("JAX_PLATFORMS", "cpu")
-    if cache_dir:
-        env.update(JAX_COMPILATION_CACHE_DIR=cache_dir, JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS="0")
-    return env
-
-
-# Peak RSS of a command, measured by a small launcher that forks it: a child started straight from
-# this (large) process would report this process's peak too (Linux keeps the high-water mark of
-# the memory it had before exec, and subprocess uses vfork).
-LAUNCH = """
-import os, signal, sys
-pid = os.fork()
-if pid == 0:
-    os.execvp(sys.argv[2], sys.argv[2:])
-signal.signal(signal.SIGTERM, lambda *a: (os.kill(pid, signal.SIGKILL), os._exit(143)))
-_, status, usage = os.wait4(pid, 0)
-with open(sys.argv[1], "w") as fh:
-    fh.write(str(usage.ru_maxrss))
-code = os.waitstatus_to_exitcode(status)
-sys.exit(code if code >= 0 else 128 - code)
-"""
-
-
-CHILDREN: list = []  # every subprocess started here; any still running at exit is killed
-
-
-def stop_children() -> None:
-    for c in CHILDREN:
-        if c.proc.poll() is None:  # our own child, by its pid (a launcher passes it on to its child)
-            c.proc.terminate() if c.peak_file else c.proc.kill()
-            c.proc.wait()
-
-
-class Child:
-    """A subprocess; ``measure`` runs it under LAUNCH to read its own peak RSS."""
-
-    def __init__(self, args, log_path, cache_dir=None, measure=True):
-        self.args, self.log_path = args, log_path
-        self.peak_file = log_path + ".peak_kb" if measure else None
-        run = [sys.executable, "-c", LAUNCH, self.peak_file, *args] if measure else args
-        self.log = open(log_path, "w")
-        self.t0 = time.perf_counter()
-        self.proc = subprocess.Popen(run, stdout=self.log, stderr=subprocess.STDOUT, env=child_env(cache_dir))
-        self.pid = self.proc.pid
-        CHILDREN.append(self)
-
-    def wait(self) -> dict:
-        if self.proc.returncode is None:
-            self.proc.wait()
-        wall = time.perf_counter() - self.t0
-        self.log.close()
-        peak = float("nan")
-        if self.peak_file and os.path.exists(self.peak_file):
-            with open(self.peak_file) as fh:
-                peak = int(fh.read()) / 1024.0
-        return {"rc": self.proc.returncode, "wall_s": wall, "peak_rss_mb": peak}
-
-    def check(self) -> dict:
-        r = self.wait()
-        if r["rc"] != 0:
-            with open(self.log_path) as fh:
-                tail = fh.read()[-3000:]
-            raise RuntimeError(f"subprocess failed (exit {r['rc']}): {' '.join(self.args)}\n{tail}")
-        return r
-
-class KillRun:
-    """A study command killed with SIGKILL as soon as its first chunk file appears (a watcher
-    thread, so that --small can do other work meanwhile)."""
-
-    def __init__(self, args, folder, log_path, cache_dir=None):
-        self.folder = folder
-        self.child = Child(args, log_path, cache_dir, measure=False)  # its pid is the study's
-        self.thread = threading.Thread(target=self._watch, daemon=True)
-        self.thread.start()
-
-    def _watch(self):
-        while not chunk_files(self.folder) and self.child.proc.poll() is None:
-            time.sleep(0.01)
-        if self.child.proc.returncode is None:
-            os.kill(self.child.pid, signal.SIGKILL)  # this process's own child, by its pid
-        self.result = self.child.wait()
-        self.at_kill = len(chunk_files(self.folder))
-        self.temps = sum(f.startswith(".tmp-") for f in os.listdir(self.folder))
-        note(f"killed (exit {self.result['rc']}) with {self.at_kill} chunk file(s) on disk")
-
-    def join(self) -> "KillRun":
-        self.thread.join()
-        return self
-
-
-BASELINE = """
-import numpy as np, jax, pyarrow.parquet
-from fuzzy_acs_jax import colony, maps, presets, problem
-p = problem.build_problem(maps.from_array(np.zeros((12, 12), bool)), (1, 1), (10, 10), spacing=3, radius=5,
-                          robot_radius=0)
-pre = presets.get_preset("thesis", p)
-colony.run_colony(p, pre.params, pre.config.replace(n_iters=1), seed=0)
-"""
-
-
-def chunk_files(folder) -> list[str]:
-    return sorted(f for f in (os.listdir(folder) if os.path.isdir(folder) else []) if CHUNK_FILE.fullmatch(f))
-
-
-def last_run(folder) -> dict:
-    with open(os.path.join(folder, "study.json")) as fh:
-        meta = json.load(fh)
-    return {**meta["runs"][-1], "finished": meta["finished"] is not None, "compiles_all": meta["compiles"]}
-
-
-def free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.bind(("localhost", 0))
-        return s.getsockname()[1]
-
-
-def comparable(df) -> pd.DataFrame:
-    """The table with waypoints as text (cells holding arrays of arrays do not compare)."""
-    out = df.copy()
-    out["waypoints"] = [json.dumps([np.asarray(p).tolist() for p in w]) for w in out["waypoints"]]
-    out.attrs = {}
-    return out
-
-
-def same_table(a, b) -> tuple[bool, str]:
-    try:
-        pd.testing.assert_frame_equal(comparable(a), comparable(b), check_exact=True)
-        return True, ""
-    except AssertionError as e:
-        return False, " ".join(str(e).split())[:200] or "differs"
 
 
 # ----------------------------------------------------------------------------------------------
@@ -415,24 +274,27 @@ def subprocess_parts(spec_path, memory_gb, n_chunks, root, small, ref_folder=Non
 
 
 # ----------------------------------------------------------------------------------------------
-def main():
+def parse_args(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--seeds", type=int, default=64, help="seeds per query and grid point (default 64)")
     ap.add_argument("--iters", type=int, default=50, help="iterations per colony (default 50)")
     ap.add_argument("--maps", default=SHARED, help="folder of the shared benchmark maps")
     ap.add_argument("--small", action="store_true", help="the test suite's smoke run (< 40 s)")
-    ap.add_argument("--out", default=None, help="keep the study folders here (default: a temporary folder; "
-                    "give a new or empty one)")
-    args = ap.parse_args()
+    _results.add_args(ap, runs=True)
+    args = ap.parse_args(argv)
+    _results.runs_folder(args)
     if args.small:
         args.seeds, args.iters = min(args.seeds, 4), 2
-    if not os.path.isdir(args.maps):
-        sys.exit(f"bench_studies.py: the shared maps are not at {args.maps} (--maps)")
-    t0, load0 = time.perf_counter(), os.getloadavg()[0]
+    return args
+
+
+def run_parts(args) -> dict:
+    """The throughput study and the subprocess parts, in a folder of their own (``--runs`` or a
+    temporary one): a dict of what the tables print."""
     with contextlib.ExitStack() as stack:
         compile_total = compile_timer()
         stack.callback(jax.monitoring.unregister_event_duration_listener, compile_total["listener"])
-        root = args.out or stack.enter_context(tempfile.TemporaryDirectory(prefix="bench-studies-"))
+        root = args.runs or stack.enter_context(tempfile.TemporaryDirectory(prefix="bench-studies-"))
         os.makedirs(root, exist_ok=True)
         stack.callback(stop_children)  # before the folder goes, on any error
         sub_case = CASES[SUB_CASE]
@@ -458,8 +320,17 @@ def main():
                         devices=1 if args.small else None)
         sub = subprocess_parts(sub_path, memory_gb, n_chunks, root, args.small,
                                ref_folder=tp["folder"] if args.small else None, kill=kill)
-    total = time.perf_counter() - t0
+    return dict(tp=tp, sub=sub, cases=cases, sub_case=sub_case, sub_study=sub_study, memory_gb=memory_gb,
+                n_chunks=n_chunks, one_chunk_gb=one_chunk_gb, resolve_s=resolve_s)
 
+
+def _rate(wall, comp, n):
+    return n / (wall - comp), n / wall
+
+
+def print_throughput(args, r, total, load0) -> list:
+    """The head and the throughput tables; returns the study-vs-sweep ratios [(warm, with compile)]."""
+    tp = r["tp"]
     v = versions()
     cfg = tp["config"]
     print(f"## Studies benchmark ({v['device']}, {os.cpu_count()} cores, {platform.processor() or platform.machine()}, "
@@ -477,28 +348,32 @@ def main():
           f"{tp['n']} colonies")
     print()
     print("Queries: " + "; ".join(f"{c[0]} rows {', '.join(map(str, c[5][:n_rows]))} (spacing {c[3]}, radius {c[4]:g})"
-                                  for c in cases) + f". Resolve (problems and optima) {resolve_s:.1f} s, apart.")
+                                  for c in r["cases"]) + f". Resolve (problems and optima) {r['resolve_s']:.1f} s, apart.")
     print()
-    rate = lambda wall, comp, n: (n / (wall - comp), n / wall)
-    warm_s, cold_s = rate(tp["wall_s"], tp["compile_s"], tp["n"])
+    warm_s, cold_s = _rate(tp["wall_s"], tp["compile_s"], tp["n"])
     refs = [(f"sweep, {tp['sweep_query']}, chunk {tp['sweep_chunk']}", tp["sweep"], 1,
              -(-tp["sweep"][2] // tp["sweep_chunk"]))]
     if tp["sweeps"]:
         refs.append(("sweeps, one per bucket (its middle query, its colonies, its chunk)", tp["sweeps"],
                      tp["buckets"], tp["sweep_chunks"]))
-    ratios = [(warm_s / rate(*r)[0], cold_s / rate(*r)[1]) for _, r, _, _ in refs]
+    ratios = [(warm_s / _rate(*x)[0], cold_s / _rate(*x)[1]) for _, x, _, _ in refs]
     print("| run | colonies | wall (s) | compile (s) | compiles | buckets | chunks | colonies / s (warm) | "
           "colonies / s (with compile) | study vs this (warm) | study vs this (with compile) |")
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     print(f"| study, run_study (padding {tp['padding']:.1%}) | {tp['n']} | {tp['wall_s']:.1f} | {tp['compile_s']:.1f} | "
           f"{tp['compiles']} | {tp['buckets']} | {tp['chunks']} | {warm_s:.1f} | {cold_s:.1f} | - | - |")
     for (name, (wall, comp, n), compiles, chunks), (w, c) in zip(refs, ratios):
-        print(f"| {name} | {n} | {wall:.1f} | {comp:.1f} | {compiles} | - | {chunks} | {rate(wall, comp, n)[0]:.1f} | "
-              f"{rate(wall, comp, n)[1]:.1f} | {w:.2f}x | {c:.2f}x |")
+        print(f"| {name} | {n} | {wall:.1f} | {comp:.1f} | {compiles} | - | {chunks} | {_rate(wall, comp, n)[0]:.1f} | "
+              f"{_rate(wall, comp, n)[1]:.1f} | {w:.2f}x | {c:.2f}x |")
     print()
     print("Warm: wall time less compile time. The study's wall includes its layout, host transfers, rows and "
           "Parquet files; a sweep's, its host transfers.")
     print()
+    print_queries(tp)
+    return ratios
+
+
+def print_queries(tp):
     print("| query | map | scen row | nodes x K | runs | success | median gap % | p90 gap % | optimal |")
     print("|---|---|---|---|---|---|---|---|---|")
     df = tp["df"]
@@ -509,11 +384,16 @@ def main():
         print(f"| {r['query']} | {os.path.splitext(os.path.basename(first['map']))[0]} | {first['scen_row']} | "
               f"{tp['nodes'][r['query']]} | {r['runs']} | {r['success']:.0%} | {' | '.join(gap)} |")
     print()
+
+
+def print_subprocesses(args, r):
+    """The resume, devices and processes table and the SIGKILL line."""
+    sub, memory_gb, n_chunks = r["sub"], r["memory_gb"], r["n_chunks"]
     print("### Resume, devices, processes, memory: `fuzzy-acs study run` in subprocesses")
     print()
-    print(f"Study: {sub_case[0]} rows {', '.join(map(str, sub_study.spec.queries[0].scen_rows))}, the same grid, "
-          f"seeds and config: {sub_study.n_trials} colonies in one bucket; --memory-gb {memory_gb:g} -> {n_chunks} "
-          f"chunks (one chunk of the whole study would need {one_chunk_gb:.3f} GB by colony_bytes).")
+    print(f"Study: {r['sub_case'][0]} rows {', '.join(map(str, r['sub_study'].spec.queries[0].scen_rows))}, the same "
+          f"grid, seeds and config: {r['sub_study'].n_trials} colonies in one bucket; --memory-gb {memory_gb:g} -> "
+          f"{n_chunks} chunks (one chunk of the whole study would need {r['one_chunk_gb']:.3f} GB by colony_bytes).")
     print()
     print("| run | study wall (s) | command wall (s) | table equal to the uninterrupted run | wall ratio vs 1 device, 1 process |")
     print("|---|---|---|---|---|")
@@ -536,12 +416,17 @@ def main():
           f"the study: {sub['finished']}; chunks lost: {sub['lost']} (the one in flight); "
           + ("no finished chunk was run again." if sub["rerun_exact"] else "SOME FINISHED CHUNKS WERE RUN AGAIN."))
     print()
+
+
+def print_memory(args, r, ratios) -> bool:
+    """The memory table and the summary line; returns whether the peak stayed within the budget."""
+    sub, memory_gb, n_chunks, tp = r["sub"], r["memory_gb"], r["n_chunks"], r["tp"]
     budget_mb = memory_gb * 1024
     within = sub["peak_mb"] <= sub["baseline_mb"] + budget_mb
     print("| memory | MB |")
     print("|---|---|")
-    print(f"| budget, --memory-gb {memory_gb:g} ({n_chunks} chunks; one chunk would need {one_chunk_gb * 1024:.0f}) | "
-          f"{budget_mb:.0f} |")
+    print(f"| budget, --memory-gb {memory_gb:g} ({n_chunks} chunks; one chunk would need "
+          f"{r['one_chunk_gb'] * 1024:.0f}) | {budget_mb:.0f} |")
     print(f"| baseline: peak RSS of a process that imports jax, pyarrow and the package and runs one tiny colony | "
           f"{sub['baseline_mb']:.0f} |")
     print(f"| peak RSS of {sub['peak_of']} | {sub['peak_mb']:.0f} |")
@@ -563,6 +448,40 @@ def main():
     parts.append(f"peak {sub['peak_mb']:.0f} MB <= baseline {sub['baseline_mb']:.0f} + budget {budget_mb:.0f} MB: "
                  f"{within}")
     print("; ".join(parts))
+    return within
+
+
+def headline(r, within):
+    """(header, rows): the study against the sweeps (warm colonies / s), the resume, the memory."""
+    tp, sub = r["tp"], r["sub"]
+    rows = [(f"`run_study`, {tp['buckets']} shape bucket(s)", tp["n"], f"{tp['wall_s']:.1f}", tp["compiles"],
+             f"{_rate(tp['wall_s'], tp['compile_s'], tp['n'])[0]:.1f}")]
+    sweeps = [("one `sweep` on one query", tp["sweep"], 1)]
+    if tp["sweeps"]:
+        sweeps.append(("one `sweep` per bucket", tp["sweeps"], tp["buckets"]))
+    rows += [(name, n, f"{wall:.1f}", compiles, f"{_rate(wall, comp, n)[0]:.1f}")
+             for name, (wall, comp, n), compiles in sweeps]
+    rows.append(("killed after the first chunk, then rerun", "-", "-", "-",
+                 "table equal" if sub["resume_equal"] else "TABLE DIFFERS"))
+    rows.append(("peak RSS within baseline + --memory-gb", "-", "-", "-",
+                 f"{'yes' if within else 'NO'} ({sub['peak_mb']:.0f} MB)"))
+    return ("run", "colonies", "wall (s)", "compiles", "colonies / s (warm)"), rows
+
+
+def main(argv=None):
+    args = parse_args(argv)
+    if not os.path.isdir(args.maps):
+        sys.exit(f"bench_studies.py: the shared maps are not at {args.maps} (--maps)")
+    t0, load0 = time.perf_counter(), os.getloadavg()[0]
+    r = run_parts(args)
+    total = time.perf_counter() - t0
+    with _results.recorded() as rec:
+        ratios = print_throughput(args, r, total, load0)
+        print_subprocesses(args, r)
+        within = print_memory(args, r, ratios)
+    _results.write_results("bench_studies", [(None, rec.getvalue())], headline(r, within),
+                           title="Studies benchmark: throughput, resume, devices, processes, memory",
+                           folder=_results.results_folder(args, args.small), script=__file__, argv=argv)
 
 
 def _eq(sub, key):

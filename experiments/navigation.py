@@ -1,8 +1,8 @@
 """Plan -> follow, judged end to end (issue 9 item 5): does the robot reach the goal?
 
 Usage:
-    python experiments/navigation.py [--seeds 3] [--queries 5] [--small] [--no-tuned]
-        [--query-seed 0] [--out experiments/results]
+    python experiments/navigation.py [--seeds 3] [--queries 5] [--small] [--maps N] [--no-tuned]
+        [--query-seed 0] [--results docs/results | --no-results]
 
 For each map (the built-in map at 2 cm/px; the shared ROS maps ``lse_arena`` and
 ``turtlebot3_world`` at their 5 cm/px, unknown = blocked; the shared MovingAI maps ``arena`` and
@@ -12,15 +12,15 @@ thesis's), and every pipeline:
 
 * ``thesis``, ``default``, ``safe``: the preset's colony, then pure pursuit afterwards;
 * ``closed-loop``: the safe preset's walk with the robot driven inside the colony
-  (:mod:`fuzzy_acs_jax.closed_loop`, MATLAB's 0.5 m lookahead inside);
+  (:mod:`fuzzy_acs_jax.pipeline.closed_loop`, MATLAB's 0.5 m lookahead inside);
 
 each path followed by the 40 cm thesis robot (``DiffDrive()``) at MATLAB's controllerPurePursuit
 lookahead of 0.5 m (0.3 m/s, ``closed_loop.MATLAB_PURSUIT``) and at the controller tuned for that
-path by gradient (:func:`fuzzy_acs_jax.controller_tuning.tune`, unless ``--no-tuned``).
+path by gradient (:func:`fuzzy_acs_jax.pursuit.tuning.tune`, unless ``--no-tuned``).
 
 Every colony plans for the robot that drives: robot radius 20 cm in the map's resolution. The
 colonies of one map and pipeline share one program: the query graphs are padded to one bucket
-(``buckets.pad_graph``) and the waypoint cap is the largest of the map's queries' preset caps
+(``graph.pad_graph``) and the waypoint cap is the largest of the map's queries' preset caps
 (the presets' own rule per query would compile once per query); seeds run as one batched call.
 Paths are followed in one ``rollout_batch`` per map and controller (one horizon for all: three
 times the longest path's driving time; a robot freezes at its goal, so the horizon only caps).
@@ -30,8 +30,10 @@ the median time to goal (over the runs that did), median minimum footprint clear
 planned path length and its ratio to the length optimum on the same move graph; per map the
 same share; the closed-loop colony's warm wall time on the built-in map at thesis size (10 ants
 x 100 iterations) and its robot steps per second. Figure: one query's trajectories per pipeline.
-Output: ``navigation.md`` and ``navigation_trajectories.png`` under ``--out`` (written
-atomically), the per-run rows as ``navigation_runs.csv``.
+Output: the page ``navigation.md`` (experiments/_results.py) with ``navigation_trajectories.png``
+and the per-run rows ``navigation_runs.csv`` beside it, under ``--results`` (default
+``docs/results``; a ``--small`` run writes none unless ``--results`` is given), written
+atomically. Run: about 6 minutes on 2 cores.
 """
 from __future__ import annotations
 
@@ -41,24 +43,22 @@ import math
 import os
 import sys
 import time
-from pathlib import Path
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
-
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import _results  # noqa: E402  experiments/_results.py: the results page
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
 
-from fuzzy_acs_jax import DiffDrive, build_problem, maps  # noqa: E402
-from fuzzy_acs_jax import closed_loop as CL  # noqa: E402
-from fuzzy_acs_jax.buckets import bucket_shape, graph_shape, pad_graph  # noqa: E402
-from fuzzy_acs_jax.colony import make_solver  # noqa: E402
-from fuzzy_acs_jax.controller import PursuitConfig  # noqa: E402
-from fuzzy_acs_jax.following import horizon_for, pad_path  # noqa: E402
-from fuzzy_acs_jax.io import versions, write_atomic  # noqa: E402
-from fuzzy_acs_jax.optimum import optimal_path  # noqa: E402
-from fuzzy_acs_jax.presets import get_preset  # noqa: E402
-from fuzzy_acs_jax.rollout import rollout_batch  # noqa: E402
+from fuzzy_acs_jax import DiffDrive, build_problem, maps
+from fuzzy_acs_jax import pipeline as CL
+from fuzzy_acs_jax.colony import get_preset, make_solver
+from fuzzy_acs_jax.exact import optimal_path
+from fuzzy_acs_jax.graph import bucket_shape, graph_shape, pad_graph
+from fuzzy_acs_jax.pursuit import PursuitConfig, horizon_for, pad_path, rollout_batch
+from fuzzy_acs_jax.util import versions
+from fuzzy_acs_jax.util.records import write_atomic
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 SHARED = os.path.normpath(os.path.join(HERE, "..", "..", "shared", "maps"))
@@ -84,15 +84,21 @@ CASES = (
 )
 
 
-def _parse():
+def _parse(argv=None):
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--seeds", type=int, default=3)
     p.add_argument("--queries", type=int, default=5, help="queries per map")
     p.add_argument("--query-seed", type=int, default=0, help="seed of the query draw (tuning used 1)")
     p.add_argument("--small", action="store_true", help="smoke run: 2 maps, 2 queries, 1 seed, 20 iterations")
+    p.add_argument("--maps", type=int, default=None, help="only the first N maps (default all; 2 with --small)")
     p.add_argument("--no-tuned", action="store_true", help="skip the gradient-tuned controller")
-    p.add_argument("--out", default=os.path.join(HERE, "results"))
-    return p.parse_args()
+    _results.add_args(p)
+    p.add_argument("--out", dest="out_deprecated", default=None, help=argparse.SUPPRESS)
+    args = p.parse_args(argv)
+    if args.out_deprecated is not None:
+        print("note: --out is deprecated, use --results (the folder of navigation.md and its files)", file=sys.stderr)
+        args.results = args.results or args.out_deprecated
+    return args
 
 
 def load(case: Case) -> maps.OccupancyMap:
@@ -126,6 +132,16 @@ def navigation_queries(m: maps.OccupancyMap, n: int, seed: int, spacing: int, ra
     return out
 
 
+def pipeline_call(pipe, config, cap, probs, keys, dist, res):
+    """One pipeline's batched colony call over the seeds ``keys``: (graph, params) -> result."""
+    if pipe == "closed-loop":
+        horizon = max(CL.default_horizon(p, CL.MATLAB_PURSUIT, 0.1) for p in probs)
+        solver = CL.make_closed_loop_solver(config, CL.loop_config(cap, horizon), batched=True)
+        return lambda g, params: solver(g, params, keys, CL.LoopParams(), dist, res)[0]
+    solver = make_solver(config, batched=True)
+    return lambda g, params: solver(g, params, keys)
+
+
 def plan_case(case, m, queries, seeds, n_iters):
     """Every pipeline's colonies on one map -> a list of run dicts (path in px or None)."""
     r_px = float(ROBOT.footprint_radius_m) / m.resolution_m
@@ -142,15 +158,9 @@ def plan_case(case, m, queries, seeds, n_iters):
         pres = [get_preset(base, p) for p in probs]
         cap = max(pr.config.max_steps for pr in pres)
         config = pres[0].config.replace(max_steps=cap, **({} if n_iters is None else {"n_iters": n_iters}))
-        if pipe == "closed-loop":
-            horizon = max(CL.default_horizon(p, CL.MATLAB_PURSUIT, 0.1) for p in probs)
-            solver = CL.make_closed_loop_solver(config, CL.loop_config(cap, horizon), batched=True)
-            call = lambda g, pr: solver(g, pr, keys, CL.LoopParams(), dist, res)[0]  # noqa: E731
-        else:
-            solver = make_solver(config, batched=True)
-            call = lambda g, pr: solver(g, pr, keys)  # noqa: E731
+        call = pipeline_call(pipe, config, cap, probs, keys, dist, res)
         t = time.perf_counter()
-        for qi, (g, pr, prob) in enumerate(zip(graphs, pres, probs)):
+        for qi, (g, pr) in enumerate(zip(graphs, pres)):
             out = jax.device_get(call(g, pr.params))
             for si, seed in enumerate(seeds):
                 ok = bool(out.success[si])
@@ -186,7 +196,7 @@ def follow_runs(m, runs, params, regulated: bool):
     dist = jnp.asarray(maps.distance_field_px(m.occupied), jnp.float32)
     traj, met = jax.device_get(rollout_batch(wp, n, start, params, ROBOT, cfg, dist, jnp.float32(res)))
     out = []
-    for i, r in enumerate(planned):
+    for i in range(len(planned)):
         steps = int(met.steps[i])
         out.append(dict(reached=bool(met.reached[i]), collided=bool(met.collided[i]),
                         time_s=float(met.time_to_goal_s[i]) if met.reached[i] else math.nan,
@@ -195,15 +205,15 @@ def follow_runs(m, runs, params, regulated: bool):
     return out
 
 
-#: Adam steps per path of the tuned controller (controller_tuning.tune, its DEFAULT_STARTS too).
+#: Adam steps per path of the tuned controller (pursuit.tuning.tune, its DEFAULT_STARTS too).
 TUNE_STEPS = 60
 
 
 def tuned_params(m, runs):
     """One gradient-tuned controller per planned run, all paths of the map in one
-    ``controller_tuning.tune`` call from MATLAB's 0.5 m / 0.3 m/s (and the module's other
+    ``pursuit.tuning.tune`` call from MATLAB's 0.5 m / 0.3 m/s (and the module's other
     starts). Returns PursuitParams with leaves f32[N] and the tuning wall time [s]."""
-    from fuzzy_acs_jax import controller_tuning as CT
+    from fuzzy_acs_jax.pursuit import tuning as CT
 
     planned = [r for r in runs if r["planned"]]
     wp, n, start = _padded(m, planned)
@@ -283,15 +293,11 @@ def figure(rows, m, path):
     plt.close(fig)
 
 
-def main():
-    args = _parse()
-    seeds = list(range(1 if args.small else args.seeds))
-    n_q = 2 if args.small else args.queries
-    n_iters = 20 if args.small else None
-    cases = CASES[:2] if args.small else CASES
-    cases = [c for c in cases if c.path is None or os.path.exists(c.path)]
+def run_cases(cases, args, seeds, n_q, n_iters, results):
+    """Plans and follows on every map: (rows, wall times per map); the figure of the built-in map's
+    thesis query goes to ``results`` (when not None)."""
     controllers = ["MATLAB 0.5 m"] + ([] if args.no_tuned else ["tuned"])
-    rows, times, fig_rows, t0 = [], {}, None, time.perf_counter()
+    rows, times = [], {}
     for case in cases:
         m = load(case)
         qs = navigation_queries(m, n_q, args.query_seed, case.spacing, case.radius)
@@ -308,32 +314,33 @@ def main():
                 f = next(followed) if r["planned"] else dict(reached=False, collided=False, time_s=math.nan,
                                                              clearance_m=math.nan, trajectory=None)
                 rows.append({**r, **f, "controller": ctrl})
-        if case.path is None:
+        if case.path is None and results is not None:
             fig_rows = [r for r in rows if r["map"] == case.name and r["query"] == 0]
-            figure(fig_rows, m, os.path.join(args.out, "navigation_trajectories.png"))
-    wall = time.perf_counter() - t0
-    import pandas as pd
+            figure(fig_rows, m, os.path.join(results, "navigation_trajectories.png"))
+    return rows, times
 
-    csv = pd.DataFrame([{k: v_ for k, v_ in r.items() if k not in ("path", "trajectory")} for r in rows])
-    write_atomic(os.path.join(args.out, "navigation_runs.csv" if not args.small else "navigation_runs_small.csv"),
-                 lambda tmp: csv.to_csv(tmp, index=False), suffix=".csv")
-    cl, cl_config, cl_compile = bench_closed_loop(1 if args.small else 3)
+
+HEAD = ["pipeline", "controller", "runs", "planned %", "reached, no collision %", "median time to goal (s)",
+        "median min clearance (cm)", "median path length (m)", "median length above optimum %"]
+COLS = ["pipeline", "controller", "runs", lambda r: _fmt(r["planned"], ".0f"), lambda r: _fmt(r["clean"], ".1f"),
+        lambda r: _fmt(r["time"], ".1f"), lambda r: _fmt(r["clear"], ".1f"), lambda r: _fmt(r["length"], ".2f"),
+        lambda r: _fmt(r["price"], ".2f")]
+
+
+def report(rows, times, args, cases, seeds, n_q, wall, bench) -> tuple[str, list]:
+    """The markdown the script prints, and the per-pipeline summary (the Headline's rows)."""
+    cl, cl_config, cl_compile = bench
     info = cl.closed_loop
     v = versions()
-    head = ["pipeline", "controller", "runs", "planned %", "reached, no collision %", "median time to goal (s)",
-            "median min clearance (cm)", "median path length (m)", "median length above optimum %"]
-    cols = ["pipeline", "controller", "runs", lambda r: _fmt(r["planned"], ".0f"), lambda r: _fmt(r["clean"], ".1f"),
-            lambda r: _fmt(r["time"], ".1f"), lambda r: _fmt(r["clear"], ".1f"), lambda r: _fmt(r["length"], ".2f"),
-            lambda r: _fmt(r["price"], ".2f")]
     by_pipe = summarise(rows, ["pipeline", "controller"])
     by_map = summarise(rows, ["map", "pipeline", "controller"])
     text = [f"## Navigation: plan -> follow ({v['device']}, jax {v['jax']}, numpy {v['numpy']}, "
             f"Python {v['python']})", "",
             f"`python experiments/navigation.py{' --small' if args.small else ''} --seeds {len(seeds)} --queries {n_q} "
             f"--query-seed {args.query_seed}`: {len(cases)} maps, {len(seeds)} seeds, 40 cm robot, "
-            f"{wall:.0f} s.", "", table(by_pipe, cols, head), "",
+            f"{wall:.0f} s.", "", table(by_pipe, COLS, HEAD), "",
             "Per map (reached without collision %):", "",
-            table(by_map, ["map"] + cols[:2] + [cols[4], cols[6], cols[8]],
+            table(by_map, ["map"] + COLS[:2] + [COLS[4], COLS[6], COLS[8]],
                   ["map", "pipeline", "controller", "reached, no collision %", "median min clearance (cm)",
                    "median length above optimum %"]), "",
             f"Closed-loop colony, built-in map, thesis size ({cl_config.n_ants} ants x {cl_config.n_iters} "
@@ -345,10 +352,46 @@ def main():
                 "included): " + ", ".join(f"{k} {sum(v_ for p, v_ in t.items() if p != 'tuning'):.1f} s"
                                           + (f" + tuning {t['tuning']:.1f} s" if "tuning" in t else "")
                                           for k, t in times.items()))
-    out = "\n".join(text) + "\n"
+    return "\n".join(text) + "\n", by_pipe
+
+
+def headline(by_pipe):
+    """(header, rows): per pipeline, the % of runs reaching the goal without a collision, with MATLAB's
+    controller and the tuned one; and the planned length's price."""
+    clean = {(r["pipeline"], r["controller"]): r for r in by_pipe}
+    ctrls = list(dict.fromkeys(r["controller"] for r in by_pipe))
+    names = {"MATLAB 0.5 m": "MATLAB controller, 0.5 m lookahead", "tuned": "tuned controller"}
+    return (["pipeline"] + [names.get(c, c) for c in ctrls] + ["median length above optimum %"],
+            [[p] + [_fmt(clean[(p, c)]["clean"], ".1f") if (p, c) in clean else "-" for c in ctrls]
+             + [_fmt(clean[(p, ctrls[0])]["price"], ".2f") if (p, ctrls[0]) in clean else "-"]
+             for p in PIPELINES])
+
+
+def main(argv=None):
+    args = _parse(argv)
+    seeds = list(range(1 if args.small else args.seeds))
+    n_q = 2 if args.small else args.queries
+    n_iters = 20 if args.small else None
+    cases = CASES[: args.maps or (2 if args.small else len(CASES))]
+    cases = [c for c in cases if c.path is None or os.path.exists(c.path)]
+    results = _results.results_folder(args, args.small)
+    t0 = time.perf_counter()
+    rows, times = run_cases(cases, args, seeds, n_q, n_iters, results)
+    wall = time.perf_counter() - t0
+    if results is not None:
+        import pandas as pd
+
+        csv = pd.DataFrame([{k: v_ for k, v_ in r.items() if k not in ("path", "trajectory")} for r in rows])
+        write_atomic(os.path.join(results, "navigation_runs.csv"), lambda tmp: csv.to_csv(tmp, index=False),
+                     suffix=".csv")
+    bench = bench_closed_loop(1 if args.small else 3)
+    out, by_pipe = report(rows, times, args, cases, seeds, n_q, wall, bench)
     print(out)
-    target = os.path.join(args.out, "navigation.md" if not args.small else "navigation_small.md")
-    write_atomic(target, lambda tmp: Path(tmp).write_text(out), suffix=".md")
+    files = ("Files beside this page: `navigation_trajectories.png` (the built-in map's thesis query, every "
+             "pipeline, MATLAB's controller) and `navigation_runs.csv` (every run).\n\n"
+             "![navigation_trajectories.png](navigation_trajectories.png)")
+    _results.write_results("navigation", [(None, out), ("Files", files)], headline(by_pipe),
+                           title="Navigation: plan, then follow", folder=results, script=__file__, argv=argv)
 
 
 if __name__ == "__main__":

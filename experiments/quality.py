@@ -17,16 +17,18 @@
   the conventions' difference.
 
 Each part is a study (``fuzzy_acs_jax.study``: one compiled program per shape bucket, results in
-a folder of Parquet files), run into a temporary folder, or into ``--out`` (kept; a rerun with the
+a folder of Parquet files), run into a temporary folder, or into ``--runs`` (kept; a rerun with the
 same settings resumes and reuses it). A bucket's queries share the largest of their waypoint caps
 (the ``max_steps`` column of each row says which), so a short query of a shared map may walk up to
 a longer query's cap.
 
 The gap of a run is ``length / optimum - 1`` on the same graph (same moves, same lengths); a run
 is optimal when it is within 1e-6 of the optimum; a failed run counts as an infinite gap. Prints
-a markdown table; the last line reads ``median gap, default preset, built-in map: N.NN %``.
+a markdown table; the last line reads ``median gap, default preset, built-in map: N.NN %``. Writes
+the page ``docs/results/quality.md`` (``--results DIR``; a ``--small`` run writes none unless given).
 
-Run: ``python experiments/quality.py`` (about 3 minutes on 2 cores).
+Run: ``python experiments/quality.py`` (about 30 minutes on 2 idle cores, 61 minutes on 2 loaded ones; the
+generated 512 x 512 maps at spacing 1 and the Milan any-angle queries take most of it).
 """
 from __future__ import annotations
 
@@ -41,12 +43,13 @@ import time
 import numpy as np
 
 from fuzzy_acs_jax import maps
-from fuzzy_acs_jax.io import versions
-from fuzzy_acs_jax.study import load_results, run_study
-from fuzzy_acs_jax.study_report import summarize
-from fuzzy_acs_jax.study_spec import Query, StudySpec
+from fuzzy_acs_jax.study import Query, StudySpec, load_results, run_study, summarize
+from fuzzy_acs_jax.util import versions
 
 HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, HERE)
+import _results  # experiments/_results.py: the results page
+
 SHARED = os.path.normpath(os.path.join(HERE, "..", "..", "shared", "maps"))
 
 # label, map file, scenario file, spacing, radius
@@ -175,7 +178,8 @@ def warm_colony_seconds(query: Query, repeats: int = 3) -> float:
     """Wall time of one warm colony (batch 1, the default preset, block_until_ready; compile apart)."""
     import jax
 
-    from fuzzy_acs_jax import build_problem, colony, presets
+    from fuzzy_acs_jax import build_problem, colony
+    from fuzzy_acs_jax.colony import presets
 
     pb = build_problem(maps.load_map(query.map), query.start, query.goal, spacing=query.spacing,
                        radius=query.radius, robot_radius=query.robot_radius or 0.0)
@@ -261,18 +265,21 @@ TURN_CASES = {"built-in": ("builtin", 60.0, 0.0),
 
 def turn_part(args):
     """Turn-aware cost (thesis 5.2.1): the default preset with ``cost="turn"`` against the exact
-    lifted-graph optimum (turn_cost.turn_optimum) on the same cost, one far query per map."""
+    lifted-graph optimum (exact.turn_aware.turn_optimum) on the same cost, one far query per map."""
     import jax
     import jax.numpy as jnp
 
-    from fuzzy_acs_jax import build_problem, colony, optimum, presets, turn_cost
+    from fuzzy_acs_jax import build_problem, colony
+    from fuzzy_acs_jax.colony import presets
+    from fuzzy_acs_jax.exact import optimum, turn_aware
+    from fuzzy_acs_jax.graph import paths
 
     rows, used = [], []
     for label, (mp, w_turn, w_moves) in TURN_CASES.items():
         if mp == "builtin":
             pb = build_problem(maps.builtin_map(), maps.THESIS_START, maps.THESIS_GOAL, spacing=10, radius=150.0,
                                robot_radius=10.0)
-            what = f"thesis start and goal"
+            what = "thesis start and goal"
         else:
             path = os.path.join(args.maps, mp)
             if not os.path.isfile(path):
@@ -282,9 +289,9 @@ def turn_part(args):
             (start, goal), = map_queries(m, 1, seed=0)
             pb = build_problem(m, start, goal, spacing=1, radius=6.0, robot_radius=0.0)
             what = f"map_queries(seed 0) {start} -> {goal}, spacing 1, radius 6, point robot"
-        exact = turn_cost.turn_optimum(pb, w_turn, w_moves)
+        exact = turn_aware.turn_optimum(pb, w_turn, w_moves)
         lopt = optimum.optimal_path(pb)
-        lcost = turn_cost.path_cost(lopt.waypoints, w_turn, w_moves).cost
+        lcost = paths.path_cost(lopt.waypoints, w_turn, w_moves).cost
         pre = presets.get_preset("default", pb, cost="turn")
         params = pre.params.replace(w_turn=w_turn, w_moves=w_moves)
         solve = colony.make_solver(pre.config, batched=True)
@@ -303,14 +310,13 @@ def turn_part(args):
     return rows, used
 
 
-def main():
+def parse_args(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--seeds", type=int, default=32, help="seeds per query on the shared maps (default 32: 0 .. 31)")
     ap.add_argument("--seeds-builtin", type=int, default=64, help="seeds on the built-in map (default 64: 0 .. 63)")
     ap.add_argument("--queries", type=int, default=4, help="scenario queries per shared map (default 4)")
     ap.add_argument("--maps", default=SHARED, help="folder of the shared benchmark maps")
     ap.add_argument("--iters", type=int, default=None, help="iterations per colony (default: the preset's)")
-    ap.add_argument("--out", default=None, help="keep the study folders here (default: a temporary folder)")
     ap.add_argument("--parts", default=",".join(PARTS), help=f"comma list of parts to run (default all: {','.join(PARTS)})")
     ap.add_argument("--map-seeds", default="0,1,2", help="seeds of the generated random maps (default 0,1,2; "
                     "tune_default.py tunes on 100, 101, 102)")
@@ -322,77 +328,95 @@ def main():
     ap.add_argument("--anyangle-queries", type=int, default=32, help="queries per any-angle map (default 32)")
     ap.add_argument("--small", action="store_true", help="the test suite's smoke run: the generated part only, one "
                     "48 x 48 map, one seed, 2 iterations, no timing")
-    args = ap.parse_args()
+    _results.add_args(ap, runs=True)
+    args = ap.parse_args(argv)
+    _results.runs_folder(args)
     if args.small:
         args.parts, args.size, args.map_seeds, args.seeds_generated, args.iters = "random", 48, "0", 1, 2
     args.map_seeds = [int(v) for v in args.map_seeds.split(",")]
-    parts = set(args.parts.split(","))
-    if parts - set(PARTS):
-        ap.error(f"--parts: unknown {sorted(parts - set(PARTS))}; choose from {','.join(PARTS)}")
-    args.generated = [sg for sg, name in (((4, 32.0), "random"), ((1, 8.0), "random1")) if name in parts]
-    config = {"n_iters": args.iters} if args.iters else {}
+    args.part_set = set(args.parts.split(","))
+    if args.part_set - set(PARTS):
+        ap.error(f"--parts: unknown {sorted(args.part_set - set(PARTS))}; choose from {','.join(PARTS)}")
+    args.generated = [sg for sg, name in (((4, 32.0), "random"), ((1, 8.0), "random1")) if name in args.part_set]
+    return args
 
-    rows, used, compiles = [], [], 0
-    t0 = time.perf_counter()
+
+def builtin_part(root, args, config):
+    """Rows for the built-in map, the default and thesis presets; {preset: its summary}."""
+    rows, used, compiles, builtin = [], [], 0, {}
+    for preset in ("default", "thesis"):
+        spec = StudySpec(name=f"quality-builtin-{preset}", preset=preset, seeds=args.seeds_builtin,
+                         config=config, queries=[Query(**BUILTIN)])
+        df = run(spec.name, spec, root)
+        compiles += df.attrs["study"]["compiles"]
+        s = summarize(df, by="query").iloc[0]
+        builtin[preset] = s
+        rows.append(f"| built-in (thesis-like) | {preset} | 1 | {args.seeds_builtin} | "
+                    f"{df['optimal_length'].iloc[0]:.2f} | {fmt(s)} | - |")
+    used.append(f"built-in map, thesis start {maps.THESIS_START} and goal {maps.THESIS_GOAL}: "
+                f"seeds {seed_text(range(args.seeds_builtin))}")
+    return rows, used, compiles, builtin
+
+
+def shared_part(root, args, config):
+    """Rows for the shared maps' scenario queries (the gap to Anya on AR0500SR too)."""
+    if not os.path.isdir(args.maps):
+        return [f"| shared maps not found at {args.maps} | | | | | | | | | |"], [], 0
+    rows, used = [], []
+    anya = anya_lengths(os.path.join(args.maps, "anyangle", "joined_AR0500SR.csv"))
+    labelled = shared_queries(args.maps, lambda n: pick_rows(n, args.queries))
+    spec = StudySpec(name="quality-shared", preset="default", seeds=args.seeds, config=config,
+                     queries=[q for _, q in labelled])
+    df = run(spec.name, spec, root)
+    label_of = {q.map: label for label, q in labelled}
+    df["label"] = [label_of[m] for m in df["map"]]
+    per_map = summarize(df, by="label").set_index("label")
+    for label, _mp, sc, spacing, radius in CASES:
+        sub = df[df["label"] == label]
+        opts = sub.groupby("query")["optimal_length"].first()
+        anya_gaps = []
+        if label == "AR0500SR":
+            for _, g in sub.groupby("query"):
+                key = (int(g["start_x"].iloc[0]), int(g["start_y"].iloc[0]),
+                       int(g["goal_x"].iloc[0]), int(g["goal_y"].iloc[0]))
+                if key in anya:
+                    anya_gaps.append(np.median(g["length"].to_numpy(np.float64)) / anya[key] - 1.0)
+        anya_txt = f"{100 * np.median(anya_gaps):.2f} % (median over queries)" if anya_gaps else "-"
+        rows.append(f"| {label} (spacing {spacing}, radius {radius:g}) | default | {len(opts)} | {args.seeds} | "
+                    f"{opts.mean():.2f} (mean) | {fmt(per_map.loc[label])} | {anya_txt} |")
+        used.append(f"{label}: scenario rows {', '.join(map(str, sorted(sub['scen_row'].unique())))} "
+                    f"of {os.path.basename(sc)}, seeds {seed_text(range(args.seeds))}")
+    return rows, used, df.attrs["study"]["compiles"]
+
+
+def run_parts(args):
+    """Every part asked for: (table rows, queries and seeds used, compiles, turn-aware rows, the
+    built-in summaries {preset: row})."""
+    parts, config = args.part_set, ({"n_iters": args.iters} if args.iters else {})
+    rows, used, compiles, turn_rows, builtin = [], [], 0, [], {}
     with contextlib.ExitStack() as stack:
-        root = args.out or stack.enter_context(tempfile.TemporaryDirectory(prefix="quality-"))
-        builtin = {}
-        for preset in ("default", "thesis") if "builtin" in parts else ():
-            spec = StudySpec(name=f"quality-builtin-{preset}", preset=preset, seeds=args.seeds_builtin,
-                             config=config, queries=[Query(**BUILTIN)])
-            df = run(spec.name, spec, root)
-            compiles += df.attrs["study"]["compiles"]
-            s = summarize(df, by="query").iloc[0]
-            builtin[preset] = s
-            rows.append(f"| built-in (thesis-like) | {preset} | 1 | {args.seeds_builtin} | "
-                        f"{df['optimal_length'].iloc[0]:.2f} | {fmt(s)} | - |")
+        root = args.runs or stack.enter_context(tempfile.TemporaryDirectory(prefix="quality-"))
         if "builtin" in parts:
-            used.append(f"built-in map, thesis start {maps.THESIS_START} and goal {maps.THESIS_GOAL}: "
-                        f"seeds {seed_text(range(args.seeds_builtin))}")
+            rows, used, compiles, builtin = builtin_part(root, args, config)
         if args.generated:
             r, u, c = generated_part(root, args, config)
             rows, used, compiles = rows + r, used + u, compiles + c
         if "narrow" in parts:
             r, u, c = narrow_part(root, args, config)
             rows, used, compiles = rows + r, used + u, compiles + c
-        turn_rows = []
         if "turn" in parts:
             turn_rows, u = turn_part(args)
             used += u
+        if "shared" in parts:
+            r, u, c = shared_part(root, args, config)
+            rows, used, compiles = rows + r, used + u, compiles + c
+    return rows, used, compiles, turn_rows, builtin
 
-        if "shared" not in parts:
-            pass
-        elif os.path.isdir(args.maps):
-            anya = anya_lengths(os.path.join(args.maps, "anyangle", "joined_AR0500SR.csv"))
-            labelled = shared_queries(args.maps, lambda n: pick_rows(n, args.queries))
-            spec = StudySpec(name="quality-shared", preset="default", seeds=args.seeds, config=config,
-                             queries=[q for _, q in labelled])
-            df = run(spec.name, spec, root)
-            compiles += df.attrs["study"]["compiles"]
-            label_of = {q.map: label for label, q in labelled}
-            df["label"] = [label_of[m] for m in df["map"]]
-            per_map = summarize(df, by="label").set_index("label")
-            for label, mp, sc, spacing, radius in CASES:
-                sub = df[df["label"] == label]
-                opts = sub.groupby("query")["optimal_length"].first()
-                anya_gaps = []
-                if label == "AR0500SR":
-                    for _, g in sub.groupby("query"):
-                        key = (int(g["start_x"].iloc[0]), int(g["start_y"].iloc[0]),
-                               int(g["goal_x"].iloc[0]), int(g["goal_y"].iloc[0]))
-                        if key in anya:
-                            anya_gaps.append(np.median(g["length"].to_numpy(np.float64)) / anya[key] - 1.0)
-                anya_txt = f"{100 * np.median(anya_gaps):.2f} % (median over queries)" if anya_gaps else "-"
-                rows.append(f"| {label} (spacing {spacing}, radius {radius:g}) | default | {len(opts)} | {args.seeds} | "
-                            f"{opts.mean():.2f} (mean) | {fmt(per_map.loc[label])} | {anya_txt} |")
-                used.append(f"{label}: scenario rows {', '.join(map(str, sorted(sub['scen_row'].unique())))} "
-                            f"of {os.path.basename(sc)}, seeds {seed_text(range(args.seeds))}")
-        else:
-            rows.append(f"| shared maps not found at {args.maps} | | | | | | | | | |")
 
+def print_tables(args, rows, used, compiles, turn_rows, builtin, wall):
     v = versions()
     print(f"## Quality: gap to the exact lattice optimum ({v['device']}, jax {v['jax']}, numpy {v['numpy']}, "
-          f"{time.perf_counter() - t0:.0f} s, {compiles} compiles)")
+          f"{wall:.0f} s, {compiles} compiles)")
     print()
     print("Held out from the grid tuning of the default preset (experiments/tune_default.py uses seeds from "
           "1000 and other scenario rows). Queries and seeds:")
@@ -423,17 +447,45 @@ def main():
           "onto the first trail found, the literal 1 / L deposit is smaller than tau0 so the best trail is not "
           "reinforced, and there is no local search.")
     print()
-    if "anyangle" in parts:
+    if "anyangle" in args.part_set:
         print("### Any-angle: the colony's path refined (fuzzy-acs plan --refine shortcut) against Anya")
         print()
         import runpy
 
         anyangle = runpy.run_path(os.path.join(HERE, "refine_anyangle.py"))
         anyangle["main"](["--maps", os.path.join(args.maps, "anyangle"), "--source", "colony",
-                          "--queries", str(args.anyangle_queries), "--spacing-ar", "2", "--spacing-milan", "4"])
+                          "--queries", str(args.anyangle_queries), "--spacing-ar", "2", "--spacing-milan", "4",
+                          "--no-results"])
         print()
     if "default" in builtin:
         print(f"median gap, default preset, built-in map: {builtin['default']['median_gap']:.2f} %")
+
+
+#: the Headline's rows: the main table's rows whose first cell starts with one of these, in this order
+HEADLINE_ROWS = ("built-in (thesis-like) | default", "built-in (thesis-like) | thesis",
+                 "random 512 x 512, 20 % (spacing 4, radius 32) | default", "Berlin_0_256", "AR0500SR",
+                 "random 48 x 48")
+
+
+def headline(rows):
+    """(header, rows): a few rows of the main table, its gap columns."""
+    cells = [[c.strip() for c in r.strip("|").split("|")] for r in rows]
+    picked = []
+    for key in HEADLINE_ROWS:
+        picked += [c for c in cells if " | ".join(c[:2]).startswith(key) and c not in picked][:1]
+    return (("map", "preset", "seeds", "median gap %", "p90 gap %", "optimal", "success"),
+            [(c[0], c[1], c[3], c[5], c[6], c[7], c[8]) for c in picked] or [("-",) * 7])
+
+
+def main(argv=None):
+    args = parse_args(argv)
+    t0 = time.perf_counter()
+    rows, used, compiles, turn_rows, builtin = run_parts(args)
+    with _results.recorded() as rec:
+        print_tables(args, rows, used, compiles, turn_rows, builtin, time.perf_counter() - t0)
+    _results.write_results("quality", [(None, rec.getvalue())], headline(rows),
+                           title="Quality: the gap to the exact lattice optimum",
+                           folder=_results.results_folder(args, args.small), script=__file__, argv=argv)
 
 
 if __name__ == "__main__":

@@ -39,13 +39,14 @@ import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.dirname(HERE))
-
+sys.path.insert(0, HERE)
+import _results  # experiments/_results.py: the results page
 import jax  # noqa: E402
 
-from fuzzy_acs_jax import colony, maps, presets, problem  # noqa: E402
-from fuzzy_acs_jax.optimum import optimal_path  # noqa: E402
-from fuzzy_acs_jax.geometry import segments_feasible  # noqa: E402
-from fuzzy_acs_jax.refine import path_length, refine_path  # noqa: E402
+from fuzzy_acs_jax import colony, maps
+from fuzzy_acs_jax.colony import presets
+from fuzzy_acs_jax.exact import optimal_path, path_length, refine_path
+from fuzzy_acs_jax.graph import build, segments_feasible
 
 _distance_field = maps.distance_field
 _cache = {}
@@ -107,7 +108,7 @@ def run_one(m, query, spacing: int, radius: float, source: str = "optimum", seed
     best path with ``seed`` (``"colony"``, what ``fuzzy-acs plan --refine shortcut`` refines), then
     the exact shortcut between Anya's corner points."""
     (sx, sy), (gx, gy), anya = query[0], query[1], query[2]
-    prob = problem.build_problem(m, (sx, sy), (gx, gy), spacing=spacing, radius=radius, robot_radius=0, n_rays=8,
+    prob = build.build_problem(m, (sx, sy), (gx, gy), spacing=spacing, radius=radius, robot_radius=0, n_rays=8,
                                  contact="allowed")
     opt = optimal_path(prob)
     if not opt.success:
@@ -141,36 +142,75 @@ def q(values, p):
     return float(np.percentile(np.asarray(values, np.float64), p)) if len(values) else float("nan")
 
 
-def main(argv=None) -> int:
+def parse_args(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--maps", default=os.path.normpath(os.path.join(HERE, "..", "..", "shared", "maps", "anyangle")),
                     help="folder with the maps and the Anya / Theta* result files (default ../shared/maps/anyangle)")
     ap.add_argument("--queries", type=int, default=32, help="queries per map, evenly spaced of the 200 (default 32)")
-    ap.add_argument("--spacing-ar", default="1,2", help="AR0500SR lattice spacings (default 1,2)")
-    ap.add_argument("--spacing-milan", default="4", help="Milan_1_1024 lattice spacings (default 4)")
+    ap.add_argument("--spacing-ar", default=None, help="AR0500SR lattice spacings (default 1,2; 2 with --small; "
+                    "'' for none)")
+    ap.add_argument("--spacing-milan", default=None, help="Milan_1_1024 lattice spacings (default 4; '' for none)")
     ap.add_argument("--radius-factor", type=float, default=4.0, help="reach radius = this x spacing (default 4)")
     ap.add_argument("--source", default="optimum,colony",
                     help="paths to refine, comma list: 'optimum' (the lattice optimum's), 'colony' (the default "
                          "preset colony's best, seed = the query's row; colony time warm, compile apart) "
                          "(default both)")
-    ap.add_argument("--small", action="store_true", help="8 queries, AR0500SR spacing 2, Milan spacing 4")
+    ap.add_argument("--small", action="store_true", help="at most 8 queries, AR0500SR spacing 2, Milan spacing 4")
+    _results.add_args(ap)
     args = ap.parse_args(argv)
     if args.small:
-        args.queries, args.spacing_ar, args.spacing_milan = 8, "2", "4"
-    if not os.path.isdir(args.maps):
-        print(f"no map folder {args.maps!r}", file=sys.stderr)
-        return 2
+        args.queries = min(args.queries, 8)
+    args.spacing_ar = ("2" if args.small else "1,2") if args.spacing_ar is None else args.spacing_ar
+    args.spacing_milan = "4" if args.spacing_milan is None else args.spacing_milan
+    args.sources = args.source.split(",")
+    if set(args.sources) - {"optimum", "colony"}:
+        ap.error(f"--source: unknown {sorted(set(args.sources) - {'optimum', 'colony'})}")
+    return args
+
+
+def table_row(name, m, queries, rows, passed_over, spacing, source, radius_factor):
+    """One row of the table: every picked query of one map, spacing and path source. Returns the
+    markdown row and (map, spacing, source, queries, refined / Anya median, max, Theta* / Anya median)."""
+    radius = radius_factor * spacing
+    got, skipped = [], []
+    for i in rows:
+        r, why = run_one(m, queries[i], spacing, radius, source, seed=i)
+        if r is None:
+            skipped.append(f"{i}: {why[:60]}")
+            continue
+        assert r["valid"] and r["refined"] >= 1 - 1e-9, (name, i, r)
+        got.append((i, r))
+    lat = [r["lattice"] for _, r in got]
+    ref = [r["refined"] for _, r in got]
+    tms = [1e3 * r["time_s"] for _, r in got]
+    cand = [r["n_candidates"] for _, r in got]
+    th = [queries[i][4] / queries[i][2] for i, _ in got if queries[i][4] is not None]
+    th_t = [queries[i][5] for i, _ in got if queries[i][5] is not None]
+    an_t = [queries[i][3] for i, _ in got]
+    cgap = [100 * r["lattice_gap"] for _, r in got]
+    cs = [r["colony_s"] for _, r in got]
+    colony_cells = f"{q(cgap, 50):.3f} | {q(cs, 50):.2f}" if source == "colony" else "- | -"
+    top = max(ref) if ref else float("nan")
+    line = (f"| {name} | {spacing} | {radius:g} | {source} | {len(got)} (+{len(passed_over)} passed over) | "
+            f"{q(lat, 50):.4f} | {q(lat, 90):.4f} | {q(ref, 50):.5f} | {q(ref, 90):.5f} | {top:.5f} "
+            f"| {q(tms, 50):.1f} | {q(tms, 90):.1f} | {q(cand, 50):.0f} | {colony_cells} "
+            f"| {q(th, 50):.5f} | {q(th_t, 50):.0f} | {q(an_t, 50):.0f} | {len(skipped)} |")
+    for s in skipped:
+        print(f"  skipped {name} spacing {spacing} query {s}", file=sys.stderr)
+    return line, (name, spacing, source, len(got), f"{q(ref, 50):.5f}", f"{top:.5f}", f"{q(th, 50):.5f}")
+
+
+def print_tables(args) -> list:
+    """Prints the table (a row as soon as it is done); returns the Headline's rows."""
     dev = jax.devices()[0]
     print(f"device: {dev.platform} ({getattr(dev, 'device_kind', '?')}), {os.cpu_count()} CPU cores; jax "
           f"{jax.__version__}, numpy {np.__version__}; python {platform.python_version()}")
     print()
-    sources = args.source.split(",")
-    if set(sources) - {"optimum", "colony"}:
-        ap.error(f"--source: unknown {sorted(set(sources) - {'optimum', 'colony'})}")
     print("| map | spacing | radius | path | queries | lattice / Anya median | p90 | refined / Anya median | p90 | max "
           "| refine time median (ms) | p90 (ms) | candidates (median) | colony gap to lattice optimum median % "
           "| colony time median (s) | Theta* / Anya median | Theta* time median (us) | Anya time median (us) | skipped |")
     print("|---|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|")
+    head = []
     for name, spacings in (("AR0500SR", args.spacing_ar), ("Milan_1_1024", args.spacing_milan)):
         if not spacings:
             continue
@@ -178,37 +218,30 @@ def main(argv=None) -> int:
         queries = read_queries(args.maps, name)
         rows, passed_over = pick(m.occupied, queries, args.queries)
         print(f"  {name}: rows {rows}; passed over (corner end refused by the rule): {passed_over}", file=sys.stderr)
-        for spacing, source in ((int(s), src) for s in spacings.split(",") for src in sources):
-            radius = args.radius_factor * spacing
-            got, skipped = [], []
-            for i in rows:
-                r, why = run_one(m, queries[i], spacing, radius, source, seed=i)
-                if r is None:
-                    skipped.append(f"{i}: {why[:60]}")
-                    continue
-                assert r["valid"] and r["refined"] >= 1 - 1e-9, (name, i, r)
-                got.append((i, r))
-            lat = [r["lattice"] for _, r in got]
-            ref = [r["refined"] for _, r in got]
-            tms = [1e3 * r["time_s"] for _, r in got]
-            cand = [r["n_candidates"] for _, r in got]
-            th = [queries[i][4] / queries[i][2] for i, _ in got if queries[i][4] is not None]
-            th_t = [queries[i][5] for i, _ in got if queries[i][5] is not None]
-            an_t = [queries[i][3] for i, _ in got]
-            cgap = [100 * r["lattice_gap"] for _, r in got]
-            cs = [r["colony_s"] for _, r in got]
-            colony_cells = f"{q(cgap, 50):.3f} | {q(cs, 50):.2f}" if source == "colony" else "- | -"
-            print(f"| {name} | {spacing} | {radius:g} | {source} | {len(got)} (+{len(passed_over)} passed over) | {q(lat, 50):.4f} | {q(lat, 90):.4f} "
-                  f"| {q(ref, 50):.5f} | {q(ref, 90):.5f} | {max(ref) if ref else float('nan'):.5f} "
-                  f"| {q(tms, 50):.1f} | {q(tms, 90):.1f} | {q(cand, 50):.0f} | {colony_cells} "
-                  f"| {q(th, 50):.5f} | {q(th_t, 50):.0f} | {q(an_t, 50):.0f} | {len(skipped)} |", flush=True)
-            for s in skipped:
-                print(f"  skipped {name} spacing {spacing} query {s}", file=sys.stderr)
+        for spacing, source in ((int(s), src) for s in spacings.split(",") for src in args.sources):
+            line, h = table_row(name, m, queries, rows, passed_over, spacing, source, args.radius_factor)
+            print(line, flush=True)
+            head.append(h)
     print()
     print("Ratios are lengths over Anya's optimum between the same corner points; the lattice path includes "
           "the two half-diagonal stubs from Anya's corners to the pixel centres. Refinement: "
           "refine.refine_path(continuous=False), the exact shortcut; its time excludes building the lattice. "
           "'colony' rows refine the default preset colony's best path (one seed per query: its row number).")
+    return head
+
+
+def main(argv=None) -> int:
+    args = parse_args(argv)
+    if not os.path.isdir(args.maps):
+        print(f"no map folder {args.maps!r}", file=sys.stderr)
+        return 2
+    with _results.recorded() as rec:
+        head = print_tables(args)
+    _results.write_results(
+        "refine_anyangle", [(None, rec.getvalue())],
+        (("map", "spacing", "path", "queries", "refined / Anya median", "max", "Theta* / Anya median"), head),
+        title="Any-angle refinement against Anya's optimum", folder=_results.results_folder(args, args.small),
+        script=__file__, argv=argv)
     return 0
 
 

@@ -14,19 +14,19 @@ backwards (goal -> start), on:
 The maps are laid side by side on one canvas (1 px of wall between them) so that one distance
 field serves the whole batch (``rollout_batch`` shares one map). The robot is ``DiffDrive()``
 (40 cm), the controller MATLAB's pure pursuit with the Regulated-Pure-Pursuit terms
-(``PursuitConfig(regulated=True)``), dt 0.1 s, the horizon ``controller_tuning.tuning_horizon``
+(``PursuitConfig(regulated=True)``), dt 0.1 s, the horizon ``pursuit.tuning.tuning_horizon``
 of the longest path at 0.3 m/s; the start for every path is MATLAB's 0.5 m lookahead and
 0.3 m/s with the regulation off.
 
 What runs (times: best wall time of ``repeats`` calls after a warm-up call,
 ``block_until_ready``; compile = first call - that):
 
-1. A few Adam steps with each batching layout (``controller_tuning.LAYOUTS``), and a 32-point
+1. A few Adam steps with each batching layout (``pursuit.tuning.LAYOUTS``), and a 32-point
    probe grid for the grid's seconds per point.
-2. Two gradient runs, ``controller_tuning.tune``, ``--steps`` Adam steps on every path at once:
+2. Two gradient runs, ``pursuit.tuning.tune``, ``--steps`` Adam steps on every path at once:
    from MATLAB's start only, and from it plus ``DEFAULT_STARTS`` (four runs per path in one
    batch; the best iterate of all is kept).
-3. For each, ``controller_tuning.grid_search`` over the same five numbers and boxes, with the
+3. For each, ``pursuit.tuning.grid_search`` over the same five numbers and boxes, with the
    largest grid (``grid_for_budget``) whose wall time matches the gradient run's: sized from the
    probe, then re-sized from its own measured time (up to three grids; the closest in wall time
    is kept; the sizes tried are printed).
@@ -39,29 +39,30 @@ The learning rate, the temperatures and ``DEFAULT_STARTS`` were chosen on the ba
 seeds 0 and 1; ``--seed 2`` draws other queries (the held-out check).
 
 Run: ``python experiments/tune_controller.py`` (about 3 minutes on 2 cores, planning included) or ``--small`` (the
-built-in map, 4 paths, 20 steps: a smoke run). Prints a markdown table and writes it to
-``experiments/results/tune_controller.md`` (``--out``; not with ``--small``).
+built-in map, 4 paths, 20 steps: a smoke run). Prints markdown tables and writes them to the
+page ``docs/results/tune_controller.md`` (``--results DIR``; a ``--small`` run writes none unless
+``--results`` is given).
 """
 from __future__ import annotations
 
 import argparse
+import functools
 import math
 import os
 import sys
 import time
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
-
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import _results  # noqa: E402  experiments/_results.py: the results page
 import jax  # noqa: E402
 import numpy as np  # noqa: E402
 import optax  # noqa: E402
 
-from fuzzy_acs_jax import controller_tuning as CT  # noqa: E402
-from fuzzy_acs_jax import maps, plan  # noqa: E402
-from fuzzy_acs_jax.controller import PursuitConfig, PursuitParams  # noqa: E402
-from fuzzy_acs_jax.following import pad_path  # noqa: E402
-from fuzzy_acs_jax.io import versions, write_atomic  # noqa: E402
-from fuzzy_acs_jax.kinematics import DiffDrive  # noqa: E402
+from fuzzy_acs_jax import maps, plan
+from fuzzy_acs_jax.pursuit import DiffDrive, PursuitConfig, PursuitParams, pad_path
+from fuzzy_acs_jax.pursuit import tuning as CT
+from fuzzy_acs_jax.util import versions
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 SHARED_ROS = os.path.normpath(os.path.join(HERE, "..", "..", "shared", "maps", "ros"))
@@ -70,15 +71,20 @@ ROBOT_PX = 4  # 0.2 m
 INIT = PursuitParams(lookahead_m=0.5, v_m_s=0.3)  # MATLAB's example numbers, regulation off
 
 
-def _parse():
+def _parse(argv=None):
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--small", action="store_true", help="smoke run: the built-in map, 4 paths, 20 steps")
     p.add_argument("--steps", type=int, default=None, help="Adam steps (default 100, 20 with --small)")
     p.add_argument("--lr", type=float, default=0.1, help="Adam learning rate in u")
     p.add_argument("--queries", type=int, default=2, help="random queries per map (each driven both ways)")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--out", default=os.path.join(HERE, "results", "tune_controller.md"))
-    return p.parse_args()
+    _results.add_args(p)
+    p.add_argument("--out", dest="out_deprecated", default=None, help=argparse.SUPPRESS)
+    args = p.parse_args(argv)
+    if args.out_deprecated is not None:  # the old flag: a file; its folder now holds tune_controller.md
+        print("note: --out FILE is deprecated, use --results DIR (the page is DIR/tune_controller.md)", file=sys.stderr)
+        args.results = args.results or os.path.dirname(os.path.abspath(args.out_deprecated))
+    return args
 
 
 # ----------------------------------------------------------------------------------------------
@@ -129,6 +135,16 @@ def free_cells(occ):
     return xs, ys
 
 
+def add_path(paths, m, name, x0, a, b) -> bool:
+    """Plans a -> b on map ``m`` (its tile at x0 on the canvas); when it succeeds, appends the path
+    both ways to ``paths`` (canvas px). Returns whether it did."""
+    r = plan(m, a, b, spacing=4, radius=40, robot_radius=ROBOT_PX, preset="safe", seed=0)
+    if r.success:
+        wp = np.asarray(r.waypoints, np.float64) + [x0, 0]
+        paths.extend([(f"{name} {a}->{b}", wp), (f"{name} {b}->{a}", wp[::-1].copy())])
+    return r.success
+
+
 def plan_paths(small: bool, n_queries: int, seed: int):
     """Planned paths on a canvas of the maps: (canvas occ, [(label, waypoints px on the canvas)], s).
 
@@ -146,14 +162,7 @@ def plan_paths(small: bool, n_queries: int, seed: int):
         canvas[:h, x0:x0 + w] = occ
         m = maps.from_array(occ, resolution_m=RES, source=name)
         xs, ys = free_cells(occ)
-
-        def add(a, b):
-            r = plan(m, a, b, spacing=4, radius=40, robot_radius=ROBOT_PX, preset="safe", seed=0)
-            if r.success:
-                wp = np.asarray(r.waypoints, np.float64) + [x0, 0]
-                paths.extend([(f"{name} {a}->{b}", wp), (f"{name} {b}->{a}", wp[::-1].copy())])
-            return r.success
-
+        add = functools.partial(add_path, paths, m, name, x0)
         for a, b in fixed:
             add(a, b)
         want, got, tries = (1 if small else n_queries), 0, 0
@@ -204,15 +213,6 @@ def median(x):
     return float(np.median(np.asarray(x, np.float64)))
 
 
-def write_text(path, text):
-    """``text`` to ``path`` atomically (``io.write_atomic``: a temporary file, then a rename)."""
-    def write(tmp):
-        with open(tmp, "w") as f:
-            f.write(text)
-
-    write_atomic(path, write, suffix=".md")
-
-
 def compare(label, common, steps, lr, extra, per_point, repeats):
     """One gradient run and the grid of its wall time: a dict of everything the table prints.
 
@@ -224,7 +224,7 @@ def compare(label, common, steps, lr, extra, per_point, repeats):
     tried = []
     spec = CT.grid_for_budget(t, per_point)
     for _ in range(3):
-        grid, g_first, g_t = timed(lambda: CT.grid_search(*common, spec, base=INIT), repeats)
+        grid, g_first, g_t = timed(functools.partial(CT.grid_search, *common, spec, base=INIT), repeats)
         size = math.prod(len(x) for x in spec.values())
         tried.append((abs(g_t - t), dict(spec=spec, grid=grid, grid_s=g_t, grid_compile=g_first - g_t, size=size)))
         if g_t >= 0.9 * t:
@@ -237,28 +237,13 @@ def compare(label, common, steps, lr, extra, per_point, repeats):
                 grids_tried=[x[1]["size"] for x in tried], **best)
 
 
-def main():
-    args = _parse()
-    steps = args.steps or (20 if args.small else 100)
-    repeats = 1 if args.small else 3
-    robot = DiffDrive()
-    canvas, paths, plan_s = plan_paths(args.small, args.queries, args.seed)
-    wp, nv, st, m, horizon = batch(paths)
-    n = len(paths)
-    config = PursuitConfig(horizon=horizon, dt=0.1, regulated=True, max_waypoints=m)
-    dist = maps.distance_field_px(canvas).astype(np.float32)
-    common = (wp, nv, st, dist, np.float32(RES), robot, config)
-    lines = []
-
-    def out(text=""):
-        print(text)
-        lines.append(text)
-
-    # the batching layouts (a few Adam steps of the multi-start run each, interleaved rounds: the
-    # machine is shared), the grid's cost per point (a probe grid)
+def measure_layouts(common, args, robot, repeats):
+    """The batching layouts (a few Adam steps of the multi-start run each, interleaved rounds: the
+    machine is shared) and the grid's cost per point (a probe grid): (s per evaluation by layout,
+    rounds, grid s per point)."""
     probe = 3 if args.small else 10
-    layout_fns = {layout: (lambda layout=layout: CT.tune(*common, INIT, steps=probe, learning_rate=args.lr,
-                                                          layout=layout, extra_starts=CT.DEFAULT_STARTS))
+    layout_fns = {layout: functools.partial(CT.tune, *common, INIT, steps=probe, learning_rate=args.lr,
+                                            layout=layout, extra_starts=CT.DEFAULT_STARTS)
                   for layout in CT.LAYOUTS}
     for f in layout_fns.values():
         jax.block_until_ready(f())
@@ -271,16 +256,13 @@ def main():
             layout_s[layout] = min(layout_s[layout], (time.perf_counter() - t) / (probe + 2))
     probe_grid = CT.grid_for_budget(1.0, 1.0 / 32, robot=robot)  # 2 values each: 32 points
     _, _, probe_s = timed(lambda: CT.grid_search(*common, probe_grid, base=INIT), repeats)
-    per_point = probe_s / 32
+    return layout_s, rounds, probe_s / 32
 
-    # gradient runs, each against the grid of its own wall time
-    runs = [compare("MATLAB's start only", common, steps, args.lr, (), per_point, repeats),
-            compare(f"MATLAB's start + {len(CT.DEFAULT_STARTS)} DEFAULT_STARTS", common, steps, args.lr,
-                    CT.DEFAULT_STARTS, per_point, repeats)]
 
-    # the gradient at the tuned point (the multi-start run), float64
-    main_run = runs[-1]
-    grad = main_run["grad"]
+def check_gradient(grad, common):
+    """``gradient_check`` in float64 at the tuned point of the paths whose kept iterate is an Adam
+    iterate: (check or None, those paths, seconds)."""
+    wp, nv, st, dist, _, robot, config = common
     idx = np.nonzero(np.asarray(grad.best_step) >= 0)[0]
     t = time.perf_counter()
     chk = None
@@ -289,40 +271,29 @@ def main():
             p64 = jax.tree.map(lambda x: np.asarray(x, np.float64)[idx], grad.params)
             chk = CT.gradient_check(p64, wp[idx].astype(np.float64), nv[idx], st[idx].astype(np.float64),
                                     dist.astype(np.float64), RES, robot, config, h=1e-6)
-    fd_s = time.perf_counter() - t
+    return chk, idx, time.perf_counter() - t
 
-    # the table
-    v = versions()
-    _, init_obj, init_met = jax.device_get(CT.evaluate(INIT, *common))
-    out(f"# Controller tuning: gradient (optax.adam) vs grid search of equal wall time{' (--small)' if args.small else ''}")
-    out()
-    out(f"device: {v['device']}, {os.cpu_count()} CPU cores (shared); jax {v['jax']}, jaxlib {v['jaxlib']}, optax "
-        f"{optax.__version__}, numpy {v['numpy']}; python {v['python']}")
-    out()
-    out(f"{n} paths ({n // 2} planned with `plan(preset='safe')`, each driven both ways) on a {canvas.shape[1]} x "
-        f"{canvas.shape[0]} px canvas at {RES} m/px of {len(tiles(args.small))} maps; 40 cm `DiffDrive()`; regulated "
-        f"pure pursuit, dt 0.1 s, horizon {horizon} steps, max_waypoints {m}. Start: MATLAB's lookahead 0.5 m, "
-        f"0.3 m/s, regulation off. Adam: {steps} steps, learning rate {args.lr:g} in u, cosine decay, "
-        f"`{CT.Temperatures()}`; objective `{CT.ObjectiveWeights()}`. Wall times: best of {repeats} after a "
-        f"warm-up (compile = first call - that). Planning took {plan_s:.0f} s.")
-    out()
-    out("| | start (MATLAB) | " + " | ".join(f"gradient: {r['label']} | grid of equal wall time" for r in runs) + " |")
-    out("|---|---:|" + "---:|---:|" * len(runs))
+
+def print_comparison(runs, steps, n, init):
+    """The main table: the start, each gradient run and the grid of its wall time."""
+    _, init_obj, init_met = init
+    print("| | start (MATLAB) | " + " | ".join(f"gradient: {r['label']} | grid of equal wall time" for r in runs) + " |")
+    print("|---|---:|" + "---:|---:|" * len(runs))
 
     def row(name, start, fn):
-        out(f"| {name} | {start} | " + " | ".join(f"{fn(r['grad'], r)} | {fn(r['grid'], r)}" for r in runs) + " |")
+        print(f"| {name} | {start} | " + " | ".join(f"{fn(r['grad'], r)} | {fn(r['grid'], r)}" for r in runs) + " |")
 
     go = lambda r: np.asarray(r["grad"].objective)  # noqa: E731
     gr = lambda r: np.asarray(r["grid"].objective)  # noqa: E731
-    out("| what | - | " + " | ".join(
+    print("| what | - | " + " | ".join(
         f"{r['runs']} run{'s' if r['runs'] > 1 else ''} x {steps} steps per path | "
         + " x ".join(str(len(r['spec'][k])) for k in CT.TUNED) + f" = {math.prod(len(x) for x in r['spec'].values())} points"
         for r in runs) + " |")
-    out("| wall time [s] | - | " + " | ".join(f"{r['grad_s']:.2f} | {r['grid_s']:.2f}" for r in runs) + " |")
-    out("| grids tried (points; the closest in wall time kept) | - | " + " | ".join(
+    print("| wall time [s] | - | " + " | ".join(f"{r['grad_s']:.2f} | {r['grid_s']:.2f}" for r in runs) + " |")
+    print("| grids tried (points; the closest in wall time kept) | - | " + " | ".join(
         f" | {', '.join(str(g) for g in r['grids_tried'])}" for r in runs) + " |")
-    out("| compile [s] | - | " + " | ".join(f"{r['grad_compile']:.1f} | {r['grid_compile']:.1f}" for r in runs) + " |")
-    out("| **paths where gradient <= grid** (target >= 90 %) | - | " + " | ".join(
+    print("| compile [s] | - | " + " | ".join(f"{r['grad_compile']:.1f} | {r['grid_compile']:.1f}" for r in runs) + " |")
+    print("| **paths where gradient <= grid** (target >= 90 %) | - | " + " | ".join(
         f"**{np.mean(go(r) <= gr(r)):.0%}** ({int(np.sum(go(r) <= gr(r)))} of {n}) | " for r in runs) + " |")
     row("median true objective [s]", f"{median(init_obj):.2f}", lambda x, r: f"{median(x.objective):.2f}")
     row("mean true objective [s]", f"{np.mean(init_obj):.2f}", lambda x, r: f"{np.mean(x.objective):.2f}")
@@ -336,47 +307,108 @@ def main():
         lambda x, r: f"{int(np.sum(x.metrics.collided))}")
     row("median max cross-track [cm]", f"{100 * median(init_met.cross_track_max_m):.1f}",
         lambda x, r: f"{100 * median(x.metrics.cross_track_max_m):.1f}")
-    out()
+    print()
+
+
+def print_checks(runs, check, layouts, n, horizon):
+    """The grids' values, the gradient check and the layouts' timings."""
+    chk, idx, fd_s = check
+    layout_s, rounds, per_point = layouts
     for r in runs:
-        out(f"Grid for \"{r['label']}\": " + "; ".join(f"{k} {np.round(r['spec'][k], 3).tolist()}" for k in CT.TUNED)
-            + ".")
-    out()
+        print(f"Grid for \"{r['label']}\": " + "; ".join(f"{k} {np.round(r['spec'][k], 3).tolist()}" for k in CT.TUNED)
+              + ".")
+    print()
     if chk is not None:
         rel, end = chk["rel_err"], chk["at_end"]
         inner = rel[~end]
-        out(f"Gradient check at the tuned point of the multi-start run (float64 rollouts of the f32 tuned numbers, "
-            f"central differences in u, h = 1e-6; the {idx.size} paths whose kept iterate is an Adam iterate; "
-            f"{fd_s:.0f} s): {inner.size} partials inside the boxes: max relative error {np.max(inner):.1e}, median "
-            f"{np.median(inner):.1e}, {int(np.sum(inner > 1e-3))} above 1e-3; {int(end.sum())} partials on a box end "
-            f"(the difference reaches past it): max relative error {np.max(rel[end]) if end.any() else math.nan:.1e}. "
-            "Per parameter (inside the boxes) max: " + ", ".join(
-                f"{k} {np.max(rel[~end[:, j], j]) if (~end[:, j]).any() else math.nan:.1e}"
-                for j, k in enumerate(CT.TUNED)) + ".")
-        out()
-    out(f"Batching layout (value and gradient of the surrogate, {1 + len(CT.DEFAULT_STARTS)} runs x {n} paths x "
-        f"{horizon} steps, s per evaluation, best of {rounds} interleaved rounds): "
-        + ", ".join(f"`{k}` {t:.3f}" for k, t in layout_s.items()) + "; `tune`'s default is `batch`. Grid: "
-        f"{1e3 * per_point:.1f} ms per grid point over all {n} paths (a 32-point probe).")
-    out()
-    r = runs[-1]
+        print(f"Gradient check at the tuned point of the multi-start run (float64 rollouts of the f32 tuned numbers, "
+              f"central differences in u, h = 1e-6; the {idx.size} paths whose kept iterate is an Adam iterate; "
+              f"{fd_s:.0f} s): {inner.size} partials inside the boxes: max relative error {np.max(inner):.1e}, median "
+              f"{np.median(inner):.1e}, {int(np.sum(inner > 1e-3))} above 1e-3; {int(end.sum())} partials on a box end "
+              f"(the difference reaches past it): max relative error {np.max(rel[end]) if end.any() else math.nan:.1e}. "
+              "Per parameter (inside the boxes) max: " + ", ".join(
+                  f"{k} {np.max(rel[~end[:, j], j]) if (~end[:, j]).any() else math.nan:.1e}"
+                  for j, k in enumerate(CT.TUNED)) + ".")
+        print()
+    print(f"Batching layout (value and gradient of the surrogate, {1 + len(CT.DEFAULT_STARTS)} runs x {n} paths x "
+          f"{horizon} steps, s per evaluation, best of {rounds} interleaved rounds): "
+          + ", ".join(f"`{k}` {t:.3f}" for k, t in layout_s.items()) + "; `tune`'s default is `batch`. Grid: "
+          f"{1e3 * per_point:.1f} ms per grid point over all {n} paths (a 32-point probe).")
+    print()
+
+
+def print_per_path(r, paths, init_obj):
+    """Per path of the multi-start run: the objectives and the tuned numbers."""
     grad, grid = r["grad"], r["grid"]
-    wins = go(r) <= gr(r)
-    out(f"Per path, \"{r['label']}\" (true objective [s]; numbers: lookahead m / speed m/s / lookahead gain s / "
-        "curvature radius m / approach distance m; run: 0 = MATLAB's start, s = DEFAULT_STARTS[s - 1]):")
-    out()
-    out("| path | start | gradient | grid | gradient's numbers (run) | grid's numbers |")
-    out("|---|---:|---:|---:|---|---|")
+    go, gr = np.asarray(grad.objective), np.asarray(grid.objective)
+    wins = go <= gr
+    print(f"Per path, \"{r['label']}\" (true objective [s]; numbers: lookahead m / speed m/s / lookahead gain s / "
+          "curvature radius m / approach distance m; run: 0 = MATLAB's start, s = DEFAULT_STARTS[s - 1]):")
+    print()
+    print("| path | start | gradient | grid | gradient's numbers (run) | grid's numbers |")
+    print("|---|---:|---:|---:|---|---|")
     for i, (label, _) in enumerate(paths):
         gp = " / ".join(f"{float(np.asarray(getattr(grad.params, k))[i]):.2f}" for k in CT.TUNED)
         rp = " / ".join(f"{float(np.asarray(getattr(grid.params, k))[i]):.2f}" for k in CT.TUNED)
-        out(f"| {label} | {init_obj[i]:.2f} | {go(r)[i]:.2f}{'' if wins[i] else ' (worse)'} | {gr(r)[i]:.2f} | "
-            f"{gp} ({int(grad.start_index[i])}) | {rp} |")
-    out()
-    out(f"Made by `python experiments/tune_controller.py{' --small' if args.small else ''}"
-        f"{'' if args.steps is None else f' --steps {args.steps}'}{'' if args.lr == 0.1 else f' --lr {args.lr:g}'}"
-        f"{'' if args.seed == 0 else f' --seed {args.seed}'}{'' if args.queries == 2 else f' --queries {args.queries}'}`.")
-    if not args.small:
-        write_text(args.out, "\n".join(lines) + "\n")
+        print(f"| {label} | {init_obj[i]:.2f} | {go[i]:.2f}{'' if wins[i] else ' (worse)'} | {gr[i]:.2f} | "
+              f"{gp} ({int(grad.start_index[i])}) | {rp} |")
+    print()
+
+
+def headline(text):
+    """(header, rows): four rows of the main table (wall time, paths won, median objective, collisions)."""
+    lines = text.splitlines()
+    cells = lambda line: [c.strip() for c in line.strip().strip("|").split("|")]  # noqa: E731
+    head = cells(next(ln for ln in lines if ln.startswith("| | start (MATLAB)")))
+    head[0] = "what"
+    keys = ("| wall time", "| **paths where", "| median true objective", "| collisions")
+    return head, [cells(next(ln for ln in lines if ln.startswith(k))) for k in keys]
+
+
+def main(argv=None):
+    args = _parse(argv)
+    steps = args.steps or (20 if args.small else 100)
+    repeats = 1 if args.small else 3
+    robot = DiffDrive()
+    canvas, paths, plan_s = plan_paths(args.small, args.queries, args.seed)
+    wp, nv, st, m, horizon = batch(paths)
+    n = len(paths)
+    config = PursuitConfig(horizon=horizon, dt=0.1, regulated=True, max_waypoints=m)
+    dist = maps.distance_field_px(canvas).astype(np.float32)
+    common = (wp, nv, st, dist, np.float32(RES), robot, config)
+    layouts = measure_layouts(common, args, robot, repeats)
+    # gradient runs, each against the grid of its own wall time
+    runs = [compare("MATLAB's start only", common, steps, args.lr, (), layouts[2], repeats),
+            compare(f"MATLAB's start + {len(CT.DEFAULT_STARTS)} DEFAULT_STARTS", common, steps, args.lr,
+                    CT.DEFAULT_STARTS, layouts[2], repeats)]
+    check = check_gradient(runs[-1]["grad"], common)  # the multi-start run's tuned point, float64
+    v = versions()
+    init = jax.device_get(CT.evaluate(INIT, *common))
+    with _results.recorded() as rec:
+        print(f"# Controller tuning: gradient (optax.adam) vs grid search of equal wall time"
+              f"{' (--small)' if args.small else ''}")
+        print()
+        print(f"device: {v['device']}, {os.cpu_count()} CPU cores (shared); jax {v['jax']}, jaxlib {v['jaxlib']}, "
+              f"optax {optax.__version__}, numpy {v['numpy']}; python {v['python']}")
+        print()
+        print(f"{n} paths ({n // 2} planned with `plan(preset='safe')`, each driven both ways) on a {canvas.shape[1]} x "
+              f"{canvas.shape[0]} px canvas at {RES} m/px of {len(tiles(args.small))} maps; 40 cm `DiffDrive()`; "
+              f"regulated pure pursuit, dt 0.1 s, horizon {horizon} steps, max_waypoints {m}. Start: MATLAB's lookahead "
+              f"0.5 m, 0.3 m/s, regulation off. Adam: {steps} steps, learning rate {args.lr:g} in u, cosine decay, "
+              f"`{CT.Temperatures()}`; objective `{CT.ObjectiveWeights()}`. Wall times: best of {repeats} after a "
+              f"warm-up (compile = first call - that). Planning took {plan_s:.0f} s.")
+        print()
+        print_comparison(runs, steps, n, init)
+        print_checks(runs, check, layouts, n, horizon)
+        print_per_path(runs[-1], paths, init[1])
+        print(f"Made by `python experiments/tune_controller.py{' --small' if args.small else ''}"
+              f"{'' if args.steps is None else f' --steps {args.steps}'}{'' if args.lr == 0.1 else f' --lr {args.lr:g}'}"
+              f"{'' if args.seed == 0 else f' --seed {args.seed}'}"
+              f"{'' if args.queries == 2 else f' --queries {args.queries}'}`.")
+    text = rec.getvalue()
+    _results.write_results("tune_controller", [(None, text.split("\n", 2)[2])], headline(text),
+                           title="Controller tuning: gradient (optax.adam) against a grid search of equal wall time",
+                           folder=_results.results_folder(args, args.small), script=__file__, argv=argv)
 
 
 if __name__ == "__main__":
