@@ -165,3 +165,26 @@ def test_own_imports_sit_at_the_top_of_their_module():
     inner = [f"{name}:{line} imports {target}" for name, path in MODULES.items()
              for target, line, top in _imports(name, path) if not top]
     assert inner == []
+
+
+def _body_lines(fn):
+    body = fn.body
+    if body and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant) \
+            and isinstance(body[0].value.value, str):
+        body = body[1:]  # the docstring aside
+    return body[-1].end_lineno - body[0].lineno + 1 if body else 0
+
+
+def test_files_fit_in_a_head():
+    """No module over 500 lines, no function body over 80 (docstring aside), baselines/ (the
+    references, written as loops on purpose) aside."""
+    long_files, long_functions = [], []
+    for name, path in MODULES.items():
+        if ".baselines" in name:
+            continue
+        src = open(path).read()
+        if len(src.splitlines()) > 500:
+            long_files.append(name)
+        long_functions += [f"{name}.{n.name}" for n in ast.walk(ast.parse(src))
+                           if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef)) and _body_lines(n) > 80]
+    assert long_files == [] and long_functions == []

@@ -1,44 +1,11 @@
 """The colony in Numba: the benchmark's compiled-CPU baseline, written as a speed-minded Python user would.
 
-Plain ``@numba.njit`` loops over ants, steps and the current node's candidates, on the project's
-own move table (``problem.graph``: ``nbr`` [n, K] -1 padded, ``step_len``, ``goal_slot``,
-``start``, ``goal``, and for the local search the O(1) stencil lookup of ``MoveGraph.edge_slot``).
-The attractiveness is the JAX colony's own (:func:`attract.log_eta`, computed once and
-exponentiated here): the heuristic build is shared, the colony loop is what is compared.
+Plain ``@numba.njit`` loops over ants, steps and candidates on the project's own move table and the JAX
+colony's own attractiveness (:func:`attract.log_eta`): the same rules in the same order as
+:mod:`fuzzy_acs_jax.colony`, in float64, with its own xorshift64* streams (the two agree in distribution,
+not path for path). Numba is optional (``pip install 'fuzzy-acs-jax[bench]'``), imported at the first call.
 
-Same algorithm as :mod:`fuzzy_acs_jax.colony`, same rules and order:
-
-* ants walk in lockstep, step by step; each draws q ~ U[0, 1): q < q0 exploits (the first
-  allowed candidate with the largest ``tau^alpha eta``), otherwise a roulette wheel over the
-  allowed candidates; allowed = feasible, unvisited, eta > 0; with ``goal_when_visible`` the goal
-  is taken as soon as it is a feasible candidate;
-* the local update ``tau <- (1 - xi) tau + xi tau0`` applies after every ant made its step, once
-  per crossing ant (an edge crossed by m ants gets it m times);
-* ``dead_end="stop"``: an ant stops at the goal, at a dead end or after ``max_steps`` moves;
-  ``"backtrack"``: a dead end pops the last waypoint (the dead end stays visited), at depth
-  ``max_steps - 1`` only the goal is a candidate, the walk ends after ``config.walk_budget``
-  steps (colony._walk_backtrack);
-* ``local_search="drop_move"``: ``ls_passes`` x (drop pass, then move pass) on every successful
-  ant's path, the rules of :mod:`fuzzy_acs_jax.local_search`;
-* global update: ``variant="thesis"`` evaporates every edge then deposits ``rho c1 Q / L_ib`` on
-  the iteration best and ``rho c2 Q / L_gb`` on the global best (updates.thesis_update);
-  ``"acs1997"`` ``tau <- (1 - rho) tau + rho Q / L_gb`` on the best-so-far edges only;
-* an ant that does not reach the goal costs +inf.
-
-Numerics: plain float64 tau, not the JAX colony's log domain. The selection weight
-``w = tau^alpha eta`` is kept as a table and rewritten only where tau changes (as the NumPy
-reference does, so no power per step); the every-edge evaporation is one scalar factor (true
-tau = stored tau x scale, as the JAX colony's lazy evaporation: choices depend only on ratios
-within a row), folded back into the table before it could underflow. Lengths are summed in
-float64 from the float32 move lengths.
-
-Random numbers: each colony has its own xorshift64* stream seeded (through splitmix64) from its
-seed only, so ``solve_numba_batch(..., parallel=True)`` gives seed for seed what the serial loop
-gives, whatever thread runs a colony. The streams are not JAX's: the two colonies agree in
-distribution, not path for path.
-
-Numba is an optional dependency (``pip install 'fuzzy-acs-jax[bench]'``); it is imported, and
-the kernels compiled, at the first call.
+Its rules, numerics and random numbers: docs/design/performance.md, "The Numba baseline".
 """
 from __future__ import annotations
 

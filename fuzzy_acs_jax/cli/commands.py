@@ -242,7 +242,7 @@ def run() -> None:
     A finished command has written and closed all it writes (results go to a temp file, then a
     rename; JAX's persistent cache stores an executable when it is compiled), so what the
     interpreter would do at exit is only tearing down: ~0.2 s here, most of it freeing the XLA
-    client, of a command that takes ~1.5 s (issue 10). stdout and stderr are flushed first. An
+    client, of a command that takes ~1.5 s. stdout and stderr are flushed first. An
     exception is not caught here: it ends the process the usual way, with its traceback.
     """
     code = main()

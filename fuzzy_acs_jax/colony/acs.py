@@ -1,27 +1,12 @@
 """The Ant Colony System as ``init`` / ``step`` (evosax / gymnax shape) and ``solve`` = init + scan.
 
-docs/thesis.md section 1.6 (thesis sections 2.9, 3.3; Dorigo & Gambardella 1997). Each iteration
-(:func:`step`): all ants walk in lockstep from the start; at each step an ant draws q ~ U[0, 1)
-and, if q < q0, exploits (the feasible unvisited candidate with the largest ``tau^alpha eta``),
-otherwise explores (roulette wheel, ``p_ij = tau_ij^alpha eta_ij / sum_k tau_ik^alpha eta_ik``);
-it never revisits a node of its own path. The local update applies per step, then the local
-search, then the variant's global update (:mod:`fuzzy_acs_jax.updates`). An ant stops at the
-goal, at a dead end, or after ``max_steps`` moves; one that did not reach the goal costs +inf
-(the thesis's "very large cost"). With ``goal_when_visible`` an ant takes the goal as soon as it
-is a feasible candidate (docs/thesis.md section 3). With ``dead_end="backtrack"`` an ant at a dead end
-steps back instead (a depth-first search with dead-end marking, :func:`_walk_backtrack`). With
-``cost="turn"`` the colony optimises the turn-aware cost of the thesis's future work 5.2.1
-(:mod:`turn_cost`): each ant knows its incoming heading (:func:`_turn_penalty`).
+docs/thesis.md section 1.6 (thesis sections 2.9, 3.3; Dorigo & Gambardella 1997). An iteration's rules
+and the design (the log domain, the walk, the batch layout): docs/design/colony.md, "An iteration".
 
 >>> state = colony.init(graph, params, config, jax.random.key(0))
 >>> for _ in range(10):
 ...     state, metrics = colony.step(graph, params, state, config)
 >>> colony.result(graph, state)            # look at the pheromone, then go on stepping
-
-The fuzzy term enters through eta (``1 - mu``), so the thesis's "mu_j = 0" exploitation rule is
-the eta_floor = 0 case: a point with mu = 1 has eta 0 and is never chosen, except the goal under
-``goal_when_visible`` (the goal is where the robot must go, whatever its clearance). Design notes (the log
-domain, the two-level roulette, the walk loop, the batch layout) are in docs/design/colony.md.
 """
 from __future__ import annotations
 
@@ -175,7 +160,7 @@ def make_solver(config: ColonyConfig, *, batched: bool = False) -> Callable:
     """A jitted solver for one static config: ``f(graph, params, key) -> ColonyResult``, or with
     ``batched=True`` ``f(graph, params, keys)`` over params leaves f32[B] (or scalars) and keys
     key[B], results with a leading axis B (seed k of a batch == the single run with seed k on
-    CPU; see the README for the claim's scope); the graph may be one per colony (leading axis
+    CPU; docs/design/colony.md, "Reproducibility", gives the claim's scope); the graph may be one per colony (leading axis
     B on every field). The same config returns the same function.
     """
     check_type(config, ColonyConfig, "config must be a fuzzy_acs_jax.ColonyConfig")

@@ -1,42 +1,11 @@
 """Attractiveness of every move: fuzzy obstacle model, polar histogram, goal-directed term.
 
-All terms live on the compact move layout ``[n_nodes, K]`` of :class:`problem.MoveGraph` and are
-kept apart, so their exponents beta1, beta2, beta3 stay swept parameters. The colony takes
-``log eta = beta1 log eta_fuzzy + beta2 log eta_polar + beta3 log eta_goal`` once per colony.
+The terms live on the compact move layout ``[n_nodes, K]`` and are kept apart, so their exponents stay
+swept parameters: ``log eta = beta1 log eta_fuzzy + beta2 log eta_polar + beta3 log eta_goal``. The fuzzy
+model and the polar histogram are docs/thesis.md sections 1.4, 1.5 and 3 (thesis sections 2.8, 2.10,
+eq. 2.20, Table 4-1; Zeng, Yang & Xu 2009); the goal term is not in the thesis.
 
-* Fuzzy environment model (thesis section 2.x after Zeng, Yang & Xu 2009; docs/thesis.md sections 1.4
-  and 3). ``d`` is the target node's robot clearance (distance to the nearest obstacle pixel
-  centre minus the robot radius). Danger membership:
-
-  - ``linear`` (the reconstruction): mu = 1 for d <= d_sc, (d_sc + d_sa - d) / d_sa in the band,
-    0 beyond d_sc + d_sa;
-  - ``sigmoid``: mu = 1 / (1 + exp(8 (d - d_sc - d_sa / 2) / d_sa)), the smooth version with the
-    same centre and a 0.98 -> 0.02 fall across the band;
-  - ``polar_mean``: the linear membership averaged over the target node's polar rays (the
-    thesis's "average over every degree of the membership of the distance", section 3.3).
-
-  ``eta_fuzzy = max(1 - mu, eta_floor)``.
-* Polar histogram (thesis section 2.10, eq. 2.20): per node and direction the ray-cast obstacle
-  distance d_k; ``f(d) = 1 - min(d_th, d) / d_th``;
-  ``POD_k = 0.1667 f(d_{k-1}) + 0.6667 f(d_k) + 0.1667 f(d_{k+1})`` (circular, the full 360 deg
-  of the ideal simulated sensor). Band weight of the move length (Table 4-1): w1 up to
-  band_frac1 x radius, w2 up to band_frac2 x radius, w3 beyond. Modes: ``band_pod`` =
-  band x (1 - POD of the move's direction), ``band``, ``pod``.
-* Goal-directed (not in the thesis; off in its preset): ``eta_goal = 1 / (l_ij + h(j))``, the
-  A*-like estimate of the path length through j, scaled by the start's h so it is of order 1.
-  ``h`` is the straight-line distance (``goal_metric="euclidean"``) or the wavefront distance on
-  the 8-connected pixel grid (``"wavefront"``, a navigation function that knows the obstacles;
-  it is an octile estimate, so it still differs from the lattice's any-angle optimum, by up to
-  8 %, and it joins places the move graph may not), or the exact cost-to-go on the move graph
-  itself (``"graph"``: one reverse relaxation at build time, ``MoveGraph.goal_cost``). With
-  ``"graph"``, the pure length cost and a greedy ant (q0 = 1, beta3 > 0, the other terms off)
-  walks an optimal path (tested): the colony earns its keep on costs that are not sums of move
-  lengths. Two forms (``ColonyConfig.goal_form``): ``"ratio"``, ``1 / (l_ij + h(j))`` above,
-  whose contrast between two moves shrinks with the distance left (on a 512 px map a 10 px
-  detour scores 0.98 of the best move far from the goal), and ``"excess"``,
-  ``exp(-(l_ij + h(j) - h(i)) / r)`` with r the reach radius: the move's detour over the
-  estimate (0 for every move on a shortest path when h is the exact cost-to-go), the reduced
-  cost of Johnson's reweighting / A*'s consistency slack, scored the same anywhere on the map.
+Membership shapes, polar modes and goal metrics: docs/design/colony.md, "The attractiveness terms".
 """
 from __future__ import annotations
 
@@ -131,7 +100,7 @@ def eta_goal(graph: MoveGraph, metric: str = "euclidean", form: str = "ratio"):
 
 def edge_cost(graph: MoveGraph, params: Params, config: ColonyConfig):
     """f32[n, K]: what each move costs under ``config.cost``: its length, or under ``"clearance"``
-    ``l x (1 + w_clear x mu(seg_clear))`` (issue 9): the thesis's danger membership (section 2.x,
+    ``l x (1 + w_clear x mu(seg_clear))``: the thesis's danger membership (section 2.x,
     docs/thesis.md 1.4; ``polar_mean`` uses the linear shape here) of the move's own clearance, the
     smallest over the pixels its segment touches, so a move that grazes an obstacle pays even when
     both its ends are clear. 0 on padding. (``"turn"`` is not a sum over moves: see turn_cost.)"""

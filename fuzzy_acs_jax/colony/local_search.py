@@ -35,7 +35,7 @@ def _positions(lo: int, stop, hi: int, body, carry):
     hi - 1 (past the path's end, up to the cap) would change nothing: a while loop of the ~m
     positions a path has instead of a fixed loop of the cap's S (under vmap, the longest path in
     the batch). The same paths (tested against the fixed loop); a default colony on the built-in
-    map spent 80 % of its time here (issue 10)."""
+    map spent 80 % of its time here."""
     return jax.lax.while_loop(lambda c: c[0] < stop, lambda c: (c[0] + 1, body(c[0], c[1])),
                               (jnp.int32(lo), carry))[1]
 

@@ -71,7 +71,7 @@ class Params:
         5.2.1 future work, :mod:`fuzzy_acs_jax.turn_cost`). Used only with ``ColonyConfig(cost="turn")``.
       w_moves: pixels per move in the turn-aware cost (>= 0). Used only with ``cost="turn"``.
       w_clear: weight of the clearance cost, ``length x (1 + w_clear x mu(move clearance))`` (>= 0;
-        issue 9, from the thesis's fuzzy membership). Used only with ``cost="clearance"``.
+        from the thesis's fuzzy membership). Used only with ``cost="clearance"``.
 
     Scalars are stored as Python floats and sweep arrays as float32 (one program for 2, 2.0 and
     ``np.float64(2.0)``); every value must be finite in float32, and those that must be > 0 at

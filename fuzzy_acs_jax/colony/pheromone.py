@@ -1,25 +1,11 @@
 """The pheromone table and its updates: the ACS local update and the global updates by variant.
 
-docs/thesis.md section 1.6 (thesis sections 2.9, 3.3; Dorigo & Gambardella 1997; Stuetzle & Hoos 2000):
+docs/thesis.md section 1.6 (thesis sections 2.9, 3.3, eq. 2.18; Dorigo & Gambardella 1997; Stuetzle &
+Hoos 2000): variants ``thesis``, ``acs1997`` and ``mmas``. The table is kept in the log domain
+(``log tau`` and the selection weight's log ``alpha log tau + log eta``), with a lazy evaporation scale.
 
-* local update when an ant crosses (i, j): ``tau_ij <- (1 - xi) tau_ij + xi tau0``;
-* ``thesis``: evaporation of every edge ``tau <- (1 - rho) tau`` (eq. 2.18), then the deposit
-  ``tau_ij += rho (c1 Q / L_ib [ij in iteration best] + c2 Q / L_gb [ij in global best])``;
-* ``acs1997``: only the best-so-far edges, ``tau <- (1 - rho) tau + rho Q / L_gb``;
-* ``mmas``: no local update; evaporate all, deposit ``Q / L_ib`` on the iteration best, clamp to
-  ``[tau_min, tau_max]`` (:func:`mmas_limits`).
-
-The table is kept in the log domain (``log tau``, and the selection weight's log
-``alpha log tau + log eta``), so no rho, alpha or number of iterations can overflow or underflow
-it: an untouched edge that the f64 MATLAB code holds at 1e-90 is -207 here, not a 0 that would
-read as "not allowed" (a phantom dead end). Evaporation of every edge is lazy: one scalar
-``log_scale`` per colony (true log tau = stored + log_scale), absorbed into the table every
-:data:`RENORM_EVERY` iterations to keep the stored values near 0 (f32 precision). Choices depend
-only on differences within a row, so the scale never changes one.
-
-Choices (named, documented): ``log(1 - rho)`` is clamped at :data:`LOG_EVAP_FLOOR`, so rho = 1
-leaves e^-50 (2e-22) of an edge rather than an exact 0 that would forbid it; MMAS's tau_min is
-the paper's formula (see :func:`mmas_limits`).
+The update formulas: docs/design/colony.md, "Variants"; the log domain, its lazy scale and its floor:
+"The pheromone in the log domain".
 """
 from __future__ import annotations
 

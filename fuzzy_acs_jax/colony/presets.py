@@ -79,7 +79,7 @@ def get_preset(name: str, problem: Problem | None = None, cost: str = "length") 
       dead end steps back instead of failing) with the cap rule above and a step budget of
       ``BACKTRACK_BUDGET`` (4) x the cap. An ant fails only when the cap or the budget cuts its
       depth-first search; a colony fails only when every ant of every iteration does.
-    * ``safe`` (issue 9): ``default`` planning under the clearance cost (``cost="clearance"``:
+    * ``safe``: ``default`` planning under the clearance cost (``cost="clearance"``:
       each move costs ``l x (1 + w_clear x mu)``, mu the thesis's linear danger membership of the
       move's own clearance), w_clear = 4, d_sc = 0, d_sa = 0.1 m in the map's resolution (the band
       beyond the robot radius inside which a move pays: 5 px on the built-in map; a length of the
@@ -105,7 +105,7 @@ def get_preset(name: str, problem: Problem | None = None, cost: str = "length") 
         base = get_preset("default", problem)
         params = base.params.replace(w_clear=SAFE_W_CLEAR, d_sc=0.0, d_sa=SAFE_BAND_M / problem.map.resolution_m)
         return Preset(name, params, base.config.replace(cost="clearance"),
-                      "the default under the clearance cost (issue 9)")
+                      "the default under the clearance cost")
     pre = _preset(name, problem, cost)
     if cost == "length":
         return pre

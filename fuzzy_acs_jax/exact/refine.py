@@ -1,33 +1,11 @@
 """Any-angle refinement of a planned path: exact string pulling, then an optional smooth pass.
 
-Stage 4b of the pipeline (after the colony, before following). The colony's path lives on the
-lattice: its turns are lattice points and its moves have lattice directions, so it is longer than
-the any-angle optimum (the shortest path among the obstacles with any headings; Anya, Harabor,
-Grastien, Oz and Aksakalli, JAIR 56, 2016, computes it exactly on grids). Two steps:
+The colony's lattice path is longer than the any-angle optimum (Anya, Harabor et al., JAIR 56, 2016).
+:func:`shortcut` pulls the string through the visible candidates (never longer), :func:`smooth` trades a
+little length for clearance under ``optax.adam`` and is kept only when it passes the exact collision rule
+on the ``1 / EXACT_SCALE`` px grid and is not longer; :func:`refine_path` runs both.
 
-1. **Shortcut** (string pulling, :func:`shortcut`). The candidates are the path's vertices,
-   points every ``step`` px along its segments near obstacles, and the convex corners of the
-   inflated obstacles near the path (where a taut string turns), all ordered by their position
-   along the path. The shortest chain of mutually visible candidates in that order is found by a
-   dynamic program over candidates (the shortest path in the ordered visibility graph); the
-   chain through the path's own vertices is always in the graph, so the result is never longer.
-   It is repeated on its own output while it improves (the candidates move with the path). This
-   is the post-smoothing of Botea, Mueller and Schaeffer (HPA*, 2004) and the parent-pointer
-   shortcut of Theta* (Nash, Daniel, Koenig and Felner, AAAI 2007; Daniel et al., JAIR 39, 2010),
-   made global by the dynamic program instead of greedy.
-2. **Continuous** (optional, :func:`smooth`). The shortcut path is resampled every ``resample``
-   px and its interior points move under ``optax.adam`` (one jitted program) to minimise
-   ``length + w_smooth * sum 2 (1 - cos turn) + w_clear * integral softplus((margin - c) / tau) tau``
-   with ``c`` the bilinear interpolation of the clearance ``problem.distance - robot_radius``;
-   ``2 (1 - cos)`` is the squared heading change to fourth order. It trades a little length for
-   clearance and smoothness (a robot follows it more easily), so it is accepted only when every
-   segment passes the exact collision rule and it is not longer than the input path; else the
-   shortcut path is the result (``method`` says which).
-
-**Exactness.** Visibility is the project's own collision rule (:func:`graph.segments_feasible`,
-the same rule as the lattice moves, for either contact convention), decided exactly on points
-that are multiples of ``1 / geometry.EXACT_SCALE`` px: every point the refinement makes is rounded
-to that grid before it is tested, and JSON files (6 decimals) hold such points exactly.
+The method, its objective and its citations: docs/design/exact.md, "Any-angle refinement".
 """
 from __future__ import annotations
 

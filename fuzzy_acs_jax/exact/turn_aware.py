@@ -1,51 +1,11 @@
-"""The turn-aware path cost and its exact optimum on the move graph (issue 8, thesis future work 5.2.1).
+"""The turn-aware optimum on the move graph (thesis future work 5.2.1).
 
-A differential-drive robot pays for turning as well as for distance, so a path of ``m`` moves
-through nodes ``v_0 = start, ..., v_m = goal`` costs
+:func:`turn_optimum` minimises ``length + w_turn * turn + w_moves * moves`` (``graph.path_cost``) exactly:
+a reverse min-plus relaxation on edge states (i, s) = "arrived at ``nbr[i, s]`` by move (i, s)", in
+sweeps of ``n x K x K`` work; a problem above ``max_work`` (:data:`DEFAULT_MAX_WORK`, 100 M) is refused
+before anything compiles.
 
-    cost = length + w_turn * turn + w_moves * m,    turn = sum_{k=1}^{m-1} |wrap(theta_k - theta_{k-1})|
-
-where ``theta_k = atan2(dy, dx)`` is the heading of move ``k`` in pixel coordinates (x = column,
-y = row, so angles turn clockwise on screen), ``wrap`` maps to ``[-pi, pi]``, angles are radians
-and ``w_turn`` is pixels per radian. The first move has no turn (there is no initial heading) and
-the arrival heading at the goal is free. The colony and the tests share this one definition:
-:func:`path_cost` (host, NumPy float64, any polyline) and :func:`path_cost_jnp` (traceable, float32,
-a -1 padded node path on a :class:`MoveGraph`, summed in path order like
-:func:`graph.path_length`).
-
-The exact optimum, :func:`turn_optimum`. The cost of a move depends on the previous move, so the
-node graph is lifted to *edge states* ``(i, s)`` = "arrived at ``nbr[i, s]`` by move ``(i, s)``".
-A reverse min-plus (Bellman-Ford) relaxation computes ``D[i, s]``, the cheapest cost-to-go from
-that state::
-
-    D[i, s] = 0                                                       if nbr[i, s] == goal
-    D[i, s] = min_{s'} w_turn * |wrap(theta[j, s'] - theta[i, s])| + step_len[j, s'] + w_moves + D[j, s']
-              with j = nbr[i, s]                                      otherwise
-
-and the answer is ``min_s step_len[start, s] + w_moves + D[start, s]``. Each sweep is ``n x K x K``
-work; it runs over blocks of nodes (``lax.map``) so memory stays ``O(block x K x K)`` (about
-``_BLOCK_ELEMS`` floats per temporary), and sweeps repeat in a ``lax.while_loop`` until nothing
-changes (at most ``n x K + 1`` sweeps; in practice the hop count of the longest optimal lifted
-path). The path follows the argmins of the converged ``D`` (recomputed on the host for the path's
-own states only), checked for cycles. With
-non-negative weights an optimal path never revisits a node (cutting a loop out never adds turn),
-so it is also a valid colony path.
-
-Size limit: work per sweep ``n x K x K`` above ``max_work`` (default :data:`DEFAULT_MAX_WORK`,
-100 M) is refused with a ValueError before anything compiles. A sweep costs about 1-2.5 ns per unit
-of work on 2 CPU cores and a solve takes 5-30 sweeps, so the default bounds a solve to a few
-seconds. Measured (2 CPU cores shared with other jobs, load average ~7, so minimum / median of 5;
-after compiling, which takes another 2-5 s; w_turn 1, w_moves 0; robot radius 0 on MovingAI maps):
-
-=================================================  =====  ===  ======  ======  ===============
-problem                                                n    K    work  sweeps  time min / med
-=================================================  =====  ===  ======  ======  ===============
-built-in map, planner defaults (spacing 10, r 150)   384  122   5.7 M       6  0.06 / 0.10 s
-room-32-32-4, spacing 1, radius 8                    682   32   0.7 M      17  0.01 / 0.04 s
-random-64-64-20, spacing 2, radius 16                841   46   1.8 M      18  0.08 / 0.11 s
-random-64-64-20, spacing 1, radius 6                3270   86  24.2 M      28  0.62 / 1.39 s
-random-64-64-20, spacing 1, radius 8                3270  114  42.5 M      23  0.83 / 1.82 s
-=================================================  =====  ===  ======  ======  ===============
+Derivation and measurements: docs/design/exact.md, "The turn-aware optimum".
 """
 from __future__ import annotations
 

@@ -71,7 +71,7 @@ def _wavefront_host(blocked, goal_xy, contact: str = "forbidden") -> np.ndarray:
     along any path gives ``d <=`` that minimum, and every label is some path's sum). The work is
     the moves out of changed pixels, not rounds x the whole grid: the built-in map's 104 K pixels
     take 0.02 s here against 0.25 s for the jitted relaxation (its trace, its load from the cache
-    and 400 whole-grid rounds; issue 10's start-up); tested equal to :func:`wavefront` on random
+    and 400 whole-grid rounds; the CLI's start-up); tested equal to :func:`wavefront` on random
     maps and a maze, both contacts (and by hand on the built-in map)."""
     h, w = blocked.shape
     free = np.pad(~np.asarray(blocked, bool), 1, constant_values=False)
@@ -137,7 +137,7 @@ def _cost_to_go(nbr, step_len, goal):
 
 #: tables of at most this many slots (n x K) relax on the host: the same f32 adds and mins as
 #: :func:`_cost_to_go`, so the same bits, without tracing and compiling a program for every new
-#: table shape (0.2 s each, in every process; issue 10's start-up)
+#: table shape (0.2 s each, in every process; the CLI's start-up)
 HOST_RELAX_SLOTS = 1 << 20
 
 

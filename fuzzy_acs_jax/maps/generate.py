@@ -10,7 +10,7 @@ __all__ = ["random_map", "maze_map"]
 
 def random_map(height: int, width: int, density: float, seed: int, resolution_m: float = 1.0) -> OccupancyMap:
     """Single-pixel random obstacles: ``numpy.random.default_rng(seed).random((height, width)) <
-    density`` (the MovingAI "random" maps' recipe; issue 8's 512 x 512, 20 % maps)."""
+    density`` (the MovingAI "random" maps' recipe, e.g. 512 x 512 at 20 %)."""
     _check_generated(height, width, seed)
     if not 0.0 <= float(density) < 1.0:
         raise MapError(f"random_map: density must be in [0, 1), got {density!r}")

@@ -1,27 +1,10 @@
-"""Occupancy maps: loaders, the distance field and obstacle inflation.
+"""Occupancy maps from files: the loaders, the built-in thesis map and a MovingAI writer (host NumPy).
 
-Stage 1 of the pipeline (map -> problem -> colony -> result). Everything here is host-side NumPy:
-a map is read once, before anything is compiled.
+Coordinates are pixels, ``x`` = column and ``y`` = row from the first row of the file (MovingAI's
+convention). Formats, by extension: images (dark = obstacle), ROS ``map_server`` YAML + image, MovingAI
+``.map`` (and ``.scen`` queries), 0/1 text matrices (1 = obstacle). Loaders never evaluate what they read.
 
-Coordinates everywhere are pixels, ``x`` = column and ``y`` = row counted from the first row of
-the file (the MovingAI convention). A pixel is the closed unit square centred on its integer
-coordinates, ``[x - 1/2, x + 1/2] x [y - 1/2, y + 1/2]``.
-
-Formats (see ``../shared/maps/README.md`` for the public benchmark files):
-
-* images (PNG / PGM / BMP / JPEG): grey level below ``threshold * 255`` is an obstacle
-  (dark = obstacle, the thesis's black-on-white map, docs/thesis.md section 1.1);
-* ROS ``map_server`` YAML + image: ``p = (255 - v) / 255`` (or ``v / 255`` when ``negate: 1``),
-  occupied when ``p > occupied_thresh``, free when ``p < free_thresh``, unknown in between
-  (blocked by default); ``resolution`` and ``origin`` are kept;
-* MovingAI ``.map`` (``.`` ``G`` ``S`` free; ``@`` ``O`` ``T`` ``W`` blocked) and ``.scen``;
-* the 0/1 text matrices of ant-colony papers (1 = obstacle, first line = top row);
-* plain boolean arrays (``True`` = obstacle).
-
-Generated maps, reproducible from a seed (:func:`random_map`, :func:`maze_map`), and a MovingAI
-writer (:func:`save_movingai`) so that a study can name them as files.
-
-Loaders never evaluate what they read: the YAML reader accepts ``key: value`` lines only.
+Each format's rules and thresholds: docs/design/graph.md, "Map formats and coordinates".
 """
 from __future__ import annotations
 

@@ -1,31 +1,12 @@
 """The closed-loop colony: every ant's path is driven by the pure pursuit robot inside the colony.
 
-Beyond the thesis (issue 9, item 3). In the thesis (and every ACO path planner we know) the
-colony minimises a geometric cost and the robot follows the best polyline afterwards; a path
-that is short but makes the robot cut a corner into an obstacle can win. Here each iteration's
-ants, after the walk and the local search, are driven by the follower (:func:`rollout.drive`,
-the same controller step as :func:`pursuit.rollout`, robots on the minor axis, a while loop that
-ends when the slowest robot has stopped) in the same XLA program, and the cost the colony ranks,
-keeps as its best and deposits pheromone for is what the robot experienced (:func:`robot_cost`):
-
-    cost = T v / res + w_margin x max(0, margin - c_min) / res        [px]
-    cost = +inf if the robot collided, did not reach the goal within the horizon, or the ant
-           did not arrive
-
-with T the time to goal [s], v the commanded speed [m/s], res the map's metres per pixel, and
-c_min the footprint's minimum clearance [m]. ``T v / res`` is the time to goal expressed as the
-pixels the robot would cover at its commanded speed, so the cost has the scale of a path length
-(equal to it for a straight path driven at full speed) and the presets' deposit and tau0 scales
-keep their meaning. A path the robot cannot follow without a collision is never the best (+inf):
-a colony none of whose paths the robot can drive reports no path, with that reason.
+Beyond the thesis: the colony ranks, keeps and deposits for what the robot experienced
+(:func:`robot_cost`: the time to goal in pixels plus a clearance hinge; +inf on a collision).
 
 >>> res = closed_loop.plan_closed_loop(problem, seed=0)       # the safe preset's walk
 >>> res.waypoints, res.closed_loop["time_to_goal_s"], res.closed_loop["min_clearance_m"]
->>> plan(closed_loop=pipeline.ClosedLoop())                 # the same through pipeline.plan
->>> navigate(closed_loop=True)                                 # planned and followed by one robot
 
-The walk, the local search and the pheromone updates are the base preset's, unchanged
-(:func:`colony.step` with its ``path_cost`` hook).
+The cost, its units, and plan() / navigate(closed_loop=True): docs/design/following.md, "The closed-loop colony".
 """
 from __future__ import annotations
 

@@ -1,35 +1,11 @@
-"""Studies: a declared run of maps x queries x parameter grid x seeds, sharded, chunked,
-resumable, stored as a folder of files.
+"""Studies: maps x queries x parameter grid x seeds, sharded, chunked, resumable, stored as a folder.
 
 >>> from fuzzy_acs_jax.study import run_study, load_results
 >>> run_study("demo.toml", "runs/demo", memory_gb=2)   # or a StudySpec
 >>> df = load_results("runs/demo")                     # a pandas DataFrame, one row per colony
 
-**Layout.** Every trial is (query, grid point, seed), numbered query-major (the trial id).
-Queries are grouped into *buckets*: their move graphs are padded to a common rounded shape
-(:mod:`buckets`, quarter octaves) and stacked, and a bucket's trials share one static config, so a
-study compiles one XLA program per bucket (per static grid value), not per query. Inside the
-program each trial gathers its own graph from the stack, and the colony is vmapped over trials
-(``colony.make_solver(batched=True)`` with a per-colony graph). A bucket's queries share the
-waypoint cap: the largest of their preset caps (or ``[config] max_steps``); every row says its
-``max_steps``, and ``fuzzy-acs plan`` with that ``--max-steps``, the row's values and seed
-reproduces the row bit for bit (CPU, tested).
-
-**Chunks.** Each bucket's trials are cut into chunks of a fixed size chosen from the memory
-budget when the folder is made (``layout`` in study.json; a resume keeps it). A chunk is one call,
-sharded along the trial axis over the local devices (``NamedSharding`` on a 1-D mesh; the last
-chunk and any remainder are padded by repeating trials, so one compile serves all), and one
-Parquet file, written to a temporary name and renamed: a file is a finished chunk. On CPU,
-``JAX_NUM_CPU_DEVICES=N`` (or ``XLA_FLAGS=--xla_force_host_platform_device_count=N``) before JAX
-starts gives N devices.
-
-**Processes.** Under ``jax.distributed.initialize()`` each process takes the chunks with
-``chunk % process_count == process_index`` on its own devices and writes its own files; nothing
-is merged (the folder is the result). Process 0 writes study.json; the processes meet at a
-barrier before it is marked finished.
-
-**Keys** come from the trial, never from the layout: ``jax.random.key(seed)`` (``streams =
-"common"``) or ``fold_in(key(seed), trial id)`` (``"independent"``).
+One XLA program per shape bucket, one Parquet file per finished chunk, keys from the trial. Buckets,
+chunks, processes and keys: docs/design/studies.md, "A study" and "Chunks, devices and the folder".
 """
 from __future__ import annotations
 

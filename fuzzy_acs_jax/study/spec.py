@@ -1,21 +1,12 @@
 """A study declaration: maps x queries x parameter grid x seeds, in Python or as a TOML file.
 
->>> spec = StudySpec(name="demo", preset="default", seeds=8,
-...                  grid={"q0": [0.5, 0.9]}, config={"n_iters": 50},
+>>> spec = StudySpec(name="demo", preset="default", seeds=8, grid={"q0": [0.5, 0.9]}, config={"n_iters": 50},
 ...                  queries=[Query(map="builtin", start=(50, 50), goal=(250, 250))])
->>> spec = load_spec("demo.toml")          # the same, from a file (see the README)
+>>> spec = load_spec("demo.toml")          # the same, from a file (docs/studies.md)
 >>> plan = resolve(spec)                   # every check, every map, problem and optimum
 
-:func:`resolve` checks everything a study needs (unknown keys, parameter names and ranges, empty
-grid axes, seeds, map and scenario files, starts and goals in obstacles) and raises
-:class:`SpecError` naming the key and the file, before anything compiles. Its result
-(:class:`ResolvedStudy`) holds the expanded queries (scenario rows become explicit queries), the
-built problems, and the preset's settings per query; its ``to_json()`` is the spec a result
-folder is bound to.
-
-Grid axes are :class:`Params` fields (traced: one program for all their values) or
-:class:`ColonyConfig` fields (static: one program per value, e.g. ``variant``); the grid is the
-outer product in the order declared. ``[config]`` sets static fields for every trial.
+The keys, the grid and the checks: docs/studies.md, "The declaration"; what :func:`resolve` returns:
+docs/design/studies.md, "Resolving a declaration".
 """
 from __future__ import annotations
 

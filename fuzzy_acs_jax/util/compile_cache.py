@@ -1,29 +1,12 @@
 """JAX's persistent compilation cache for this package: compile once per machine, not per command.
 
-``fuzzy-acs`` turns it on before anything compiles (``--no-compile-cache`` or
-``FUZZY_ACS_COMPILE_CACHE=off`` turn it off); a library user opts in::
+``fuzzy-acs`` turns it on before anything compiles (``--no-compile-cache`` turns it off); importing the
+package turns nothing on, so a library user opts in::
 
-    >>> import fuzzy_acs_jax
     >>> fuzzy_acs_jax.enable_compile_cache()        # before the first plan(); returns the folder
     '/home/me/.cache/fuzzy-acs-jax/xla'
 
-Nothing happens on ``import fuzzy_acs_jax``. The folder is, first match wins:
-
-1. the ``path`` argument;
-2. ``$JAX_COMPILATION_CACHE_DIR`` when it is set (JAX's own variable; the test suite sets one);
-3. ``$FUZZY_ACS_COMPILE_CACHE`` when it names a folder (``off`` / ``0`` / ``no`` / ``false`` / ``none``:
-   no cache at all);
-4. ``$XDG_CACHE_HOME/fuzzy-acs-jax/xla``, else ``~/.cache/fuzzy-acs-jax/xla``.
-
-A hit gives the executable XLA compiled before: the same bits, the same results. A folder that
-cannot be created or written is not an error: one warning on stderr, and the run goes on without
-the cache.
-
-Programs that go through :func:`compiled` (plan()'s colony, the closed loop) are also kept traced
-and lowered, in the folder's ``traced/`` (``jax.export``; keyed by the static settings, the
-arguments' shapes and :func:`source_digest`), so a later command skips tracing and lowering them
-too (0.6-0.9 s of the CLI's colony). Only a cache turned on here keeps them (not one set through
-JAX's own config or ``$JAX_COMPILATION_CACHE_DIR`` alone).
+Which folder, what a hit gives, the traced programs: docs/design/performance.md, "The compile cache".
 """
 from __future__ import annotations
 

@@ -1,48 +1,11 @@
 """Controller tuning: pure pursuit gains by gradient (``optax.adam`` through the rollout) or by grid.
 
-The controller is MATLAB's ``controllerPurePursuit`` with the Regulated-Pure-Pursuit terms of
-Macenski et al., "Regulated Pure Pursuit for Robot Path Tracking", Autonomous Robots 47 (2023)
-(:mod:`fuzzy_acs_jax.controller`, ``config.regulated=True``). Five of its numbers are tuned per
-path (``TUNED``): the lookahead ``lookahead_m``, the speed ``v_m_s`` and the regulation gains
-``lookahead_gain_s``, ``curvature_slowdown_radius_m`` and ``approach_slowdown_dist_m``; the other
-fields of ``PursuitParams`` (max omega, goal radius, ...) stay as given.
+:func:`tune` fits the five numbers of ``TUNED`` (lookahead, speed, three regulation gains of Macenski
+et al., Autonomous Robots 47, 2023) per path on a smooth :func:`surrogate` of the true :func:`objective`
+(seconds) and keeps each path's best iterate by the objective; :func:`grid_search` is the baseline.
+Shapes: N paths, M = ``config.max_waypoints``, T = ``config.horizon``, G grid points, K = len(TUNED) = 5.
 
-What is minimised, per path (all in seconds):
-
-* the true objective :func:`objective`, from the rollout's :class:`rollout.Metrics`:
-  time to goal (``steps * dt``; not reached: the horizon's time + the remaining straight-line
-  distance / v, so it stays finite and every robot that misses the goal ranks behind every one
-  that reaches it), + ``w_clear`` x max(0, margin - min clearance) + ``w_collision`` x
-  max(0, -min clearance) (so a collision costs at least ``w_clear * margin``, 10 s by default,
-  plus 22 s per cm of overlap), + ``w_xte`` x max cross-track error;
-* its smooth surrogate :func:`surrogate`, from the rollout's :class:`rollout.Trajectory`: the
-  step count as ``dt * sum_t sigmoid((d_t - goal_radius) / tau_goal)``, the minimum clearance as a
-  soft-min (``-tau log sum exp(-c_t / tau)``) under softplus hinges, the max cross-track as a
-  soft-max (``tau log sum exp``). Every piece tends to its exact counterpart as the temperatures
-  go to 0 (soft-min / soft-max are within ``tau log T`` of min / max, ``tau softplus(x / tau)``
-  within ``tau log 2`` of ``max(0, x)``, the sigmoid tends to the step function for every
-  distance other than exactly the goal radius), so ``surrogate -> objective`` (tested).
-
-:func:`tune` runs Adam on the five numbers of every path at once, each path with its own
-parameters, the whole loop one jitted ``lax.scan`` (no host syncs inside), and keeps the best
-iterate of each path by the true objective, its start included, so it never returns a worse
-controller than it was given; with ``extra_starts`` (e.g. ``DEFAULT_STARTS``) Adam also runs
-from other starting points in the same batch, since a regulation gain in its dead zone (off, or
-too small to act) has a zero gradient and Adam started there never switches it on.
-:func:`grid_search` evaluates the true objective on a Cartesian grid for every path in one
-batched call; :func:`grid_for_budget` sizes a grid to a wall-time budget; :func:`gradient_check`
-compares the surrogate's gradient with central differences; :func:`tune_for_path` tunes one path
-given in pixels, as :func:`pipeline.follow` takes it.
-
-The parameters live in sigmoid coordinates u: x = lo + (hi - lo) (sigmoid(u) - A) / (1 - 2 A) maps
-u in [U_MIN, U_MAX] onto the boxes of :func:`default_boxes` (lookahead 0.1-1.5 m, speed 0.05 m/s
-to the robot's top speed, the three gains 0-2), and every Adam step is projected back into that
-interval, so every iterate is a valid controller and the box ends themselves are reachable (with
-a plain sigmoid they are only approached, ever more slowly, while the grid's best points often
-sit on them). Results: ``experiments/tune_controller.py``.
-
-Shapes: N paths, M = ``config.max_waypoints`` padded waypoints, T = ``config.horizon`` steps,
-G grid points, K = len(TUNED) = 5. Units: metres, seconds, radians.
+Objective, surrogate, starts and boxes: docs/design/following.md, "Controller tuning".
 """
 from __future__ import annotations
 
