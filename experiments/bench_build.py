@@ -114,7 +114,11 @@ def main(argv=None):
         print(f"## Build kernels ({v['device']}, jax {v['jax']}, numpy {v['numpy']}, python {v['python']})")
         print()
         print(_results.md_table(HEADER, rows))
-    _results.write_results("bench_build", [(None, rec.getvalue())], (HEADER, rows),
+    # the Headline: the largest map with every row, and the distance field of the largest
+    top = max(args.sizes)
+    head = [r for r in rows if r[1] == f"{top}^2"] + [r for r in rows if r[1] == f"{max(args.field_sizes)}^2"
+                                                       and max(args.field_sizes) > top]
+    _results.write_results("bench_build", [(None, rec.getvalue())], (HEADER, head),
                            title="Build kernels: the distance field, the feasible pairs, the build",
                            folder=_results.results_folder(args, small=args.small), script=__file__, argv=argv)
     return 0

@@ -11,46 +11,12 @@ from __future__ import annotations
 import numpy as np
 
 from ..graph.geometry import segment_cells, segment_contacts
+from ..maps.fields import distance_field_envelope as _envelope
 
 __all__ = ["distance_field_envelope", "feasible_pairs_per_move"]
 
-
-def distance_field_envelope(occupied: np.ndarray, chunk: int = 32) -> np.ndarray:
-    """Exact Euclidean distance from each pixel centre to the nearest obstacle pixel centre.
-
-    Two passes (Danielsson / Felzenszwalb-Huttenlocher separable form): the vertical distance
-    to the nearest obstacle in each column, then ``D[y, x] = min_k g[y, k]^2 + (x - k)^2``
-    evaluated exactly (a brute-force minimum over k in row chunks: O(H W^2), < 1 s at 512 x 512).
-
-    Args:
-      occupied: bool [H, W].
-    Returns:
-      float32 [H, W] in pixels; 0 on obstacles; ``inf`` everywhere when there is no obstacle.
-    """
-    occ = np.asarray(occupied, dtype=bool)
-    h, w = occ.shape
-    if not occ.any():
-        return np.full((h, w), np.inf, dtype=np.float32)
-    big = float(h + w) ** 2
-    # Pass 1: distance along the column to the nearest obstacle (forward then backward scan).
-    g = np.full((h, w), big, dtype=np.float64)
-    last = np.full(w, -np.inf)
-    for y in range(h):
-        last = np.where(occ[y], y, last)
-        g[y] = y - last
-    last = np.full(w, np.inf)
-    for y in range(h - 1, -1, -1):
-        last = np.where(occ[y], y, last)
-        g[y] = np.minimum(g[y], last - y)
-    g2 = np.where(np.isfinite(g), g, big) ** 2  # [H, W]
-    # Pass 2: exact lower envelope by brute force over k, chunked over rows.
-    xs = np.arange(w, dtype=np.float64)
-    dx2 = (xs[:, None] - xs[None, :]) ** 2  # [W(x), W(k)]
-    out = np.empty((h, w), dtype=np.float64)
-    for y0 in range(0, h, chunk):
-        blk = g2[y0 : y0 + chunk]  # [c, W(k)]
-        out[y0 : y0 + chunk] = np.min(blk[:, None, :] + dx2[None, :, :], axis=2)
-    return np.sqrt(out).astype(np.float32)
+# the envelope the EDT replaced for large maps: maps.distance_field still takes it for small ones
+distance_field_envelope = _envelope
 
 
 def feasible_pairs_per_move(free_pad: np.ndarray, pad: int, src: np.ndarray, deltas: np.ndarray,

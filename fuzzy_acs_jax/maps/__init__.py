@@ -1,7 +1,7 @@
 """Occupancy maps: files in, arrays out (loaders, generators, distance fields, resolution)."""
 
 from ..util import compat
-from .fields import clearance_m, distance_field, distance_field_px, inflate
+from .fields import clearance_m, distance_field, distance_field_envelope, distance_field_px, inflate
 from .generate import maze_map, random_map
 from .loaders import (
     builtin_map,
@@ -19,7 +19,7 @@ from .resolution import check_resolution, default_robot_radius, load_plan_map, s
 
 __all__ = [
     "MapError", "OccupancyMap", "Scenario", "THESIS_GOAL", "THESIS_START", "builtin_map", "builtin_map_path",
-    "check_resolution", "clearance_m", "default_robot_radius", "distance_field", "distance_field_px",
+    "check_resolution", "clearance_m", "default_robot_radius", "distance_field", "distance_field_envelope", "distance_field_px",
     "from_array", "inflate", "load_image", "load_map", "load_matrix", "load_movingai", "load_plan_map",
     "load_ros_yaml", "load_scen", "maze_map", "random_map", "save_movingai", "scale_text", "with_resolution"
 ]

@@ -2,34 +2,83 @@
 from __future__ import annotations
 
 import math
+import sys
 
 import numpy as np
 
-__all__ = ["distance_field", "inflate", "distance_field_px", "clearance_m"]
+__all__ = ["distance_field", "distance_field_envelope", "inflate", "distance_field_px", "clearance_m"]
 
 
 # ----------------------------------------------------------------------------------------------
 # Distance field and inflation
 # ----------------------------------------------------------------------------------------------
+#: Below this many envelope steps (H x W^2) a field is computed by :func:`distance_field_envelope`
+#: while scipy.ndimage is not imported yet: its import alone is 0.2-0.3 s of a CLI command, the
+#: built-in map's envelope (4e7 steps) ~0.05 s. Above it, or once scipy.ndimage is loaded: the EDT.
+ENVELOPE_MAX_WORK = 6e7
+
+
 def distance_field(occupied: np.ndarray) -> np.ndarray:
     """Exact Euclidean distance from each pixel centre to the nearest obstacle pixel centre.
 
     scipy's exact Euclidean distance transform (Maurer, Qi and Raghavan 2003), linear in the
-    pixels: a 4000 x 4000 map in about a second. The squared distances are integers, so the
-    float64 square root and its float32 rounding are the same bits as any exact method's (tested
-    against a brute-force envelope).
+    pixels: a 4000 x 4000 map in about a second; small maps in a process that has not imported
+    scipy.ndimage take the exact envelope instead (:data:`ENVELOPE_MAX_WORK`). The squared
+    distances are integers, so either gives the same float32 bits (tested against each other and
+    against a brute-force minimum).
 
     Args:
       occupied: bool [H, W].
     Returns:
       float32 [H, W] in pixels; 0 on obstacles; ``inf`` everywhere when there is no obstacle.
     """
-    from scipy.ndimage import distance_transform_edt  # 0.2-0.3 s to import: only when a field is needed
-
     occ = np.asarray(occupied, dtype=bool)
     if not occ.any():
         return np.full(occ.shape, np.inf, dtype=np.float32)
+    h, w = occ.shape
+    if "scipy.ndimage" not in sys.modules and h * w * w <= ENVELOPE_MAX_WORK:
+        return distance_field_envelope(occ)
+    from scipy.ndimage import distance_transform_edt  # 0.2-0.3 s to import: only when it pays
+
     return distance_transform_edt(~occ).astype(np.float32)
+
+
+def distance_field_envelope(occupied: np.ndarray, chunk: int = 32) -> np.ndarray:
+    """:func:`distance_field` by the exact lower envelope in NumPy, O(H W^2): for small maps.
+
+    Two passes (Danielsson / Felzenszwalb-Huttenlocher separable form): the vertical distance
+    to the nearest obstacle in each column, then ``D[y, x] = min_k g[y, k]^2 + (x - k)^2``
+    evaluated exactly (a brute-force minimum over k in row chunks: O(H W^2), < 1 s at 512 x 512).
+
+    Args:
+      occupied: bool [H, W].
+    Returns:
+      float32 [H, W] in pixels; 0 on obstacles; ``inf`` everywhere when there is no obstacle.
+    """
+    occ = np.asarray(occupied, dtype=bool)
+    h, w = occ.shape
+    if not occ.any():
+        return np.full((h, w), np.inf, dtype=np.float32)
+    big = float(h + w) ** 2
+    # Pass 1: distance along the column to the nearest obstacle (forward then backward scan).
+    g = np.full((h, w), big, dtype=np.float64)
+    last = np.full(w, -np.inf)
+    for y in range(h):
+        last = np.where(occ[y], y, last)
+        g[y] = y - last
+    last = np.full(w, np.inf)
+    for y in range(h - 1, -1, -1):
+        last = np.where(occ[y], y, last)
+        g[y] = np.minimum(g[y], last - y)
+    g2 = np.where(np.isfinite(g), g, big) ** 2  # [H, W]
+    # Pass 2: exact lower envelope by brute force over k, chunked over rows.
+    xs = np.arange(w, dtype=np.float64)
+    dx2 = (xs[:, None] - xs[None, :]) ** 2  # [W(x), W(k)]
+    out = np.empty((h, w), dtype=np.float64)
+    for y0 in range(0, h, chunk):
+        blk = g2[y0 : y0 + chunk]  # [c, W(k)]
+        out[y0 : y0 + chunk] = np.min(blk[:, None, :] + dx2[None, :, :], axis=2)
+    return np.sqrt(out).astype(np.float32)
 
 
 def inflate(occupied: np.ndarray, robot_radius_px: float, dist: np.ndarray | None = None) -> np.ndarray:

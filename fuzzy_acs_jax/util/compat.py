@@ -17,24 +17,38 @@ import warnings
 MOVED = {
     "attract": ("colony.attract", "colony.params", "graph.types",),
     "buckets": ("graph.buckets", "graph.types",),
-    "cli": ("cli.commands", "cli.parser", "pursuit.kinematics", "graph.geometry", "graph.types", "pursuit.types", "study.spec", "cli.help", "cli.progress", "cli.checks", "cli.study", "pipeline.following", "util.compile_cache", "pipeline.navigation", "pipeline.planning", "study.reporting", "maps.resolution",),
-    "closed_loop": ("pipeline.closed_loop", "colony.params", "pursuit.kinematics", "graph.types", "pursuit.types", "util.checks", "pursuit.rollouts", "colony.presets", "exact.optimum", "pipeline.planning",),
-    "colony": ("colony.acs", "colony.pheromone", "colony.params", "colony.types", "graph.types", "colony.walk", "graph.paths",),
+    "cli": ("cli.commands", "cli.parser", "pursuit.kinematics", "graph.geometry", "graph.types", "pursuit.types",
+            "study.spec", "cli.help", "cli.progress", "cli.checks", "cli.study", "pipeline.following",
+            "util.compile_cache", "pipeline.navigation", "pipeline.planning", "study.reporting", "maps.resolution",),
+    "closed_loop": ("pipeline.closed_loop", "colony.params", "pursuit.kinematics", "graph.types", "pursuit.types",
+                    "util.checks", "pursuit.rollouts", "colony.presets", "exact.optimum", "pipeline.planning",),
+    "colony": ("colony.acs", "colony.pheromone", "colony.params", "colony.types", "graph.types", "colony.walk",
+               "graph.paths",),
     "compile_cache": ("util.compile_cache",),
     "controller": ("pursuit.controller", "pursuit.types", "util.checks", "pursuit.kinematics",),
-    "controller_tuning": ("pursuit.tuning.per_path", "pursuit.tuning.types", "pursuit.kinematics", "pursuit.rollouts", "pursuit.types", "pursuit.tuning.boxes", "pursuit.tuning.objectives", "pursuit.tuning.grid", "pursuit.tuning.gradient", "util.checks", "pursuit.controller", "pursuit.paths",),
-    "following": ("pipeline.following", "pursuit.kinematics", "graph.geometry", "pursuit.paths", "pipeline.results", "pursuit.types", "plotting", "util.checks", "util.records", "pursuit.rollouts", "maps.resolution",),
+    "controller_tuning": ("pursuit.tuning.per_path", "pursuit.tuning.types", "pursuit.kinematics",
+                          "pursuit.rollouts", "pursuit.types", "pursuit.tuning.boxes", "pursuit.tuning.objectives",
+                          "pursuit.tuning.grid", "pursuit.tuning.gradient", "util.checks", "pursuit.controller",
+                          "pursuit.paths",),
+    "following": ("pipeline.following", "pursuit.kinematics", "graph.geometry", "pursuit.paths", "pipeline.results",
+                  "pursuit.types", "plotting", "util.checks", "util.records", "pursuit.rollouts", "maps.resolution",),
     "geometry": ("graph.geometry",),
     "io": ("util.records",),
     "kinematics": ("pursuit.kinematics", "util.checks",),
     "local_search": ("colony.local_search", "colony.params", "graph.types", "graph.paths",),
     "maps": ("maps.loaders", "maps.occupancy", "maps.generate", "maps.fields", "util.records",),
-    "navigate": ("pipeline.navigation", "pipeline.closed_loop", "pursuit.kinematics", "pursuit.paths", "pipeline.results", "pursuit.types", "util.checks", "maps.resolution", "pipeline.following", "util.records",),
+    "navigate": ("pipeline.navigation", "pipeline.closed_loop", "pursuit.kinematics", "pursuit.paths",
+                 "pipeline.results", "pursuit.types", "util.checks", "maps.resolution", "pipeline.following",
+                 "util.records",),
     "optimum": ("exact.optimum", "graph.types", "graph.distances",),
     "params": ("colony.params", "util.checks",),
-    "planner": ("pipeline.planning", "colony.params", "util.compile_cache", "pipeline.closed_loop", "colony.types", "exact.optimum", "pipeline.results", "graph.types", "exact.refine", "exact.turn_aware", "maps.resolution", "graph.build", "graph.geometry", "graph.checks", "colony.acs", "colony.attract", "graph.distances", "util.records", "colony.presets", "graph.paths", "plotting",),
+    "planner": ("pipeline.planning", "colony.params", "util.compile_cache", "pipeline.closed_loop", "colony.types",
+                "exact.optimum", "pipeline.results", "graph.types", "exact.refine", "exact.turn_aware",
+                "maps.resolution", "graph.build", "graph.geometry", "graph.checks", "colony.acs", "colony.attract",
+                "graph.distances", "util.records", "colony.presets", "graph.paths", "plotting",),
     "presets": ("colony.presets", "colony.params", "graph.types", "graph.distances",),
-    "problem": ("graph.build", "graph.bridges", "graph.geometry", "graph.distances", "graph.types", "graph.lattice", "graph.checks", "graph.terms", "util.checks",),
+    "problem": ("graph.build", "graph.bridges", "graph.geometry", "graph.distances", "graph.types", "graph.lattice",
+                "graph.checks", "graph.terms", "util.checks",),
     "reference_numba": ("baselines.numba_colony", "colony.params", "graph.types", "colony.acs",),
     "reference_numpy": ("baselines.numpy_colony", "colony.params", "graph.types",),
     "reference_pursuit_numpy": ("baselines.numpy_pursuit",),
@@ -42,7 +56,8 @@ MOVED = {
     "rollout": ("pursuit.rollouts", "pursuit.kinematics", "pursuit.types", "pursuit.controller",),
     "study": ("study.run", "study.layout", "colony.params", "study.spec", "colony.acs", "util.records",),
     "study_report": ("study.reporting", "study.sweeps",),
-    "study_spec": ("study.spec", "colony.params", "colony.presets", "graph.types", "graph.build", "colony.acs", "maps.resolution", "exact.optimum",),
+    "study_spec": ("study.spec", "colony.params", "colony.presets", "graph.types", "graph.build", "colony.acs",
+                   "maps.resolution", "exact.optimum",),
     "sweep": ("study.sweeps", "colony.params", "colony.types", "graph.types", "colony.acs",),
     "turn_cost": ("exact.turn_aware", "graph.types", "graph.paths",),
     "updates": ("colony.pheromone", "colony.params",),
@@ -66,8 +81,9 @@ def forward(old: str):
         if name.startswith("__"):
             raise AttributeError(name)
         value = _lookup(old, name)
-        warnings.warn(f"{_PREFIX + old}.{name} moved to {value.__module__ if hasattr(value, '__module__') else MOVED[old][0]}"
-                      " (the old path goes in the next release)", DeprecationWarning, stacklevel=2)
+        where = getattr(value, "__module__", None) or _PREFIX + MOVED[old][0]
+        warnings.warn(f"{_PREFIX + old}.{name} moved to {where} (the old path goes in the next release)",
+                      DeprecationWarning, stacklevel=2)
         return value
 
     return __getattr__
@@ -78,7 +94,7 @@ class _Finder(importlib.abc.MetaPathFinder, importlib.abc.Loader):
 
     def find_spec(self, fullname, path=None, target=None):
         old = fullname[len(_PREFIX):] if fullname.startswith(_PREFIX) else None
-        if old in MOVED and importlib.util.find_spec is not None:
+        if old in MOVED:
             return importlib.util.spec_from_loader(fullname, self)
         return None
 
@@ -87,8 +103,8 @@ class _Finder(importlib.abc.MetaPathFinder, importlib.abc.Loader):
 
     def exec_module(self, module):
         old = module.__name__[len(_PREFIX):]
-        warnings.warn(f"{module.__name__} moved to {', '.join(_PREFIX + t for t in MOVED[old])} "
-                      "(the old path goes in the next release)", DeprecationWarning, stacklevel=2)
+        warnings.warn(f"{module.__name__} moved to {_PREFIX + MOVED[old][0]} and its subpackage (the old path "
+                      "goes in the next release)", DeprecationWarning, stacklevel=2)
         module.__getattr__ = lambda name: _lookup(old, name)
 
 

@@ -1,4 +1,7 @@
 
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 from scipy import ndimage
@@ -82,8 +85,19 @@ def test_distance_field_is_the_brute_force_minimum_bit_for_bit(density):
     oy, ox = np.nonzero(occ)
     yy, xx = np.mgrid[:37, :53]
     d2 = ((yy[..., None] - oy) ** 2 + (xx[..., None] - ox) ** 2).min(axis=-1)
-    np.testing.assert_array_equal(maps.distance_field(occ), np.sqrt(d2.astype(np.float64)).astype(np.float32))
+    want = np.sqrt(d2.astype(np.float64)).astype(np.float32)
+    np.testing.assert_array_equal(maps.distance_field(occ), want)  # scipy is imported here: the EDT
+    np.testing.assert_array_equal(maps.distance_field_envelope(occ), want)
     assert np.isinf(maps.distance_field(np.zeros((4, 5), bool))).all()
+
+
+def test_a_small_map_in_a_fresh_process_takes_the_envelope_and_imports_no_scipy():
+    """The CLI's start-up: the built-in map's field without scipy.ndimage's 0.2-0.3 s import."""
+    code = ("import sys, numpy as np; from fuzzy_acs_jax import maps; m = maps.builtin_map(); "
+            "d = maps.distance_field(m.occupied); print('scipy.ndimage' in sys.modules, float(d.max()))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+    m = maps.builtin_map()
+    assert out == ["False", str(float(maps.distance_field(m.occupied).max()))]
 
 
 @pytest.mark.parametrize("r", [0, 1, 2.5, 6])
