@@ -399,10 +399,7 @@ def _feasible_pairs(free_pad: np.ndarray, pad: int, src: np.ndarray, deltas: np.
     pairs_u = None if contact == "forbidden" else [p for _, p in touched]
     owner, cells = _ragged_rows(cells_u, inv, 2)
     pts = cells + src[owner] + pad  # [sum(counts), 2] (x, y) on the padded grid
-    free = free_pad[pts[:, 1], pts[:, 0]]
-    counts = np.array([len(c) for c in cells_u], dtype=np.int64)[inv]
-    starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
-    ok = np.logical_and.reduceat(free, starts)  # every segment has >= 1 cell (its source pixel)
+    ok = np.bincount(owner[~free_pad[pts[:, 1], pts[:, 0]]], minlength=len(src)) == 0  # no touched cell blocked
     if pairs_u is not None and sum(len(p) for p in pairs_u):
         p_owner, sides = _ragged_rows(pairs_u, inv, (2, 2))
         side = sides + (src[p_owner] + pad)[:, None, :]  # [m, 2, 2]
@@ -425,14 +422,11 @@ def _touched(dx: int, dy: int, contact: str):
 def _ragged_rows(per_unique, inv, row_shape):
     """(owner int64 [m], rows [m, *row_shape]): the rows of per_unique[inv[i]] for every i, in order."""
     row_shape = (row_shape,) if isinstance(row_shape, int) else tuple(row_shape)
+    flat = np.concatenate([np.asarray(r, dtype=np.int64).reshape((-1,) + row_shape) for r in per_unique])
     counts_u = np.array([len(r) for r in per_unique], dtype=np.int64)
-    flat = (np.concatenate([np.asarray(r, dtype=np.int64).reshape((-1,) + row_shape) for r in per_unique])
-            if counts_u.sum() else np.zeros((0,) + row_shape, np.int64))
-    first_u = np.concatenate([[0], np.cumsum(counts_u)[:-1]])
-    counts = counts_u[inv]
-    owner = np.repeat(np.arange(len(inv)), counts)
-    within = np.arange(int(counts.sum()), dtype=np.int64) - np.repeat(np.cumsum(counts) - counts, counts)
-    return owner, flat[first_u[inv][owner] + within]
+    first = (np.cumsum(counts_u) - counts_u)[inv]
+    owner, index = _ragged(first, first + counts_u[inv] - 1)
+    return owner, flat[index]
 
 
 @functools.partial(jax.jit, static_argnames=("n_rays", "ray_range", "step"))

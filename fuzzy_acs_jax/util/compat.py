@@ -66,12 +66,17 @@ MOVED = {
 _PREFIX = "fuzzy_acs_jax."
 
 
-def _lookup(old: str, name: str):
+def _find(old: str, name: str):
+    """(the value, the module that holds it now) of the 0.1 name ``old.name``."""
     for target in MOVED[old]:
         mod = importlib.import_module(_PREFIX + target)
         if name in vars(mod):
-            return getattr(mod, name)
+            return getattr(mod, name), mod.__name__
     raise AttributeError(f"module {_PREFIX + old!r} has no attribute {name!r}")
+
+
+def _lookup(old: str, name: str):
+    return _find(old, name)[0]
 
 
 def forward(old: str):
@@ -80,8 +85,9 @@ def forward(old: str):
     def __getattr__(name: str):
         if name.startswith("__"):
             raise AttributeError(name)
-        value = _lookup(old, name)
-        where = getattr(value, "__module__", None) or _PREFIX + MOVED[old][0]
+        value, holder = _find(old, name)
+        home = getattr(value, "__module__", None)  # a function's or class's defining module
+        where = home if isinstance(home, str) and home.startswith(_PREFIX) else holder
         warnings.warn(f"{_PREFIX + old}.{name} moved to {where} (the old path goes in the next release)",
                       DeprecationWarning, stacklevel=2)
         return value
