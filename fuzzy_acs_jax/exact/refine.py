@@ -143,6 +143,17 @@ def convex_corners(inflated: np.ndarray, contact: str = "forbidden") -> np.ndarr
     return np.concatenate(out).astype(np.float64) if out else np.zeros((0, 2))
 
 
+def _corners_near(inflated: np.ndarray, contact: str, xy: np.ndarray, near: float) -> np.ndarray:
+    """:func:`convex_corners` of the path's bounding box grown by ``near`` + 3 px: the same
+    corners within ``near`` + 1 px of the path as on the whole map (a pixel there has all its
+    neighbours in the cut; the cut's own edge, which reads the outside as free, is farther), in
+    time proportional to the box, not the map."""
+    h, w = inflated.shape
+    x0, y0 = np.maximum(np.floor(xy.min(0) - near).astype(np.int64) - 3, 0)
+    x1, y1 = np.minimum(np.ceil(xy.max(0) + near).astype(np.int64) + 4, [w, h])
+    return convex_corners(inflated[y0:y1, x0:x1], contact) + np.array([x0, y0], dtype=np.float64)
+
+
 def _project(points: np.ndarray, xy: np.ndarray, s_vert: np.ndarray):
     """(distance to the polyline, arc length of the nearest point) for points f [n, 2]."""
     a, b = xy[:-1], xy[1:]
@@ -166,7 +177,7 @@ def _project(points: np.ndarray, xy: np.ndarray, s_vert: np.ndarray):
 
 def _candidates(problem, xy: np.ndarray, step: float | None, near: float, corners: np.ndarray | None):
     """Candidate points of one pass, in path order: (points f64 [n, 2] on the exact grid,
-    index of each path vertex among them int [m])."""
+    index of each path vertex among them int [m], arc length of each along ``xy`` f64 [n])."""
     seg = np.diff(xy, axis=0)
     seg_len = np.hypot(seg[:, 0], seg[:, 1])
     s_vert = np.concatenate([[0.0], np.cumsum(seg_len)])
@@ -186,7 +197,7 @@ def _candidates(problem, xy: np.ndarray, step: float | None, near: float, corner
         kind.append(np.ones(int(keep.sum()), dtype=np.int8))
     if corners is not None and len(corners):
         lo, hi = xy.min(0) - near - 1, xy.max(0) + near + 1
-        c = corners[((corners >= lo) & (corners <= hi)).all(1)]
+        c = _near_path(corners[((corners >= lo) & (corners <= hi)).all(1)], xy, near)
         if len(c):
             d, sc = _project(c, xy, s_vert)
             keep = d <= near
@@ -195,33 +206,120 @@ def _candidates(problem, xy: np.ndarray, step: float | None, near: float, corner
             kind.append(np.full(int(keep.sum()), 2, dtype=np.int8))
     pts, s, kind = np.concatenate(pts), np.concatenate(s), np.concatenate(kind)
     order = np.lexsort((kind, s))  # by arc length; a vertex first on a tie
-    pts, kind = pts[order], kind[order]
-    return pts, np.nonzero(kind == 0)[0]
+    pts, kind, s = pts[order], kind[order], s[order]
+    return pts, np.nonzero(kind == 0)[0], s
 
 
-def _shortest_chain(problem, pts: np.ndarray, vert: np.ndarray):
+def _near_path(points: np.ndarray, xy: np.ndarray, near: float) -> np.ndarray:
+    """The points f [n, 2] that may lie within ``near`` px of the polyline ``xy``: those within
+    ``near`` + 0.3 px of one of its points every <= 0.5 px (a k-d tree), a superset of the
+    exact test :func:`_project` makes on them (time: the points near the path, not the map)."""
+    if len(points) == 0:
+        return points
+    from scipy.spatial import cKDTree
+
+    dense = _resample(xy, 0.5) if len(xy) > 1 else xy
+    d, _ = cKDTree(dense).query(points, distance_upper_bound=near + 0.3)
+    return points[np.isfinite(d)]
+
+
+#: The shortcut's smallest default arc-length window, px (:func:`shortcut` ``window``: by default
+#: the larger of this and two move radii, so a shortcut may span two of the colony's moves).
+WINDOW = 96.0
+
+#: Path vertices of one pass whose pairs are all tested (more: pairs up to this many vertices apart).
+VERTEX_PAIRS = 1024
+
+#: The pre-test's sample points along a candidate segment, in the order they are tried.
+_SAMPLES = (0.5, 0.25, 0.75) + tuple(k / 8 for k in (1, 3, 5, 7)) + tuple(k / 16 for k in range(1, 16, 2))
+
+
+def _ragged_pairs(lo: np.ndarray, hi: np.ndarray):
+    """(i, j) int64 of every i and lo[i] <= j < hi[i]."""
+    counts = np.maximum(hi - lo, 0)
+    i = np.repeat(np.arange(len(lo)), counts)
+    j = np.arange(int(counts.sum())) - np.repeat(np.cumsum(counts) - counts, counts) + np.repeat(lo, counts)
+    return i, j
+
+
+def _candidate_pairs(s: np.ndarray, vert: np.ndarray, window: float):
+    """The ordered pairs (i < j) a pass tests: every two candidates at most ``window`` px apart in
+    arc length along the path (sorted ``s``), and every two of the path's vertices ``vert``
+    (at most :data:`VERTEX_PAIRS` apart in vertex order), so a long straight shortcut between
+    vertices is found however far apart they are. Linear in the path's length for a fixed window."""
+    n = len(s)
+    hi = np.searchsorted(s, s + window, side="right")
+    i, j = _ragged_pairs(np.arange(1, n + 1), np.maximum(hi, np.arange(1, n + 1)))
+    m = len(vert)
+    vi, vj = _ragged_pairs(np.arange(1, m + 1), np.minimum(np.arange(m) + VERTEX_PAIRS + 1, m))
+    vi, vj = vert[vi], vert[vj]
+    far = s[vj] - s[vi] > window  # the others are window pairs already
+    return np.concatenate([i, vi[far]]), np.concatenate([j, vj[far]])
+
+
+def _visible_pairs(inflated: np.ndarray, pts: np.ndarray, i: np.ndarray, j: np.ndarray, contact: str):
+    """The pairs (i, j) of candidates whose segment passes the exact collision rule.
+
+    Each pair is first tested at the points :data:`_SAMPLES` along its segment, a few at a
+    time, in float32: a point inside a blocked pixel's open square by more than 0.003 px (above
+    float32 rounding) breaks the rule under both contact conventions, so those pairs are dropped
+    without the exact test (on a cluttered map nearly every long pair fails at its first
+    points); the rest go through one :func:`graph.segments_feasible` call. The same answer as
+    the exact test of every pair
+    (tested). Returns (i, j) int64 [v] in the input order.
+    """
+    h, w = inflated.shape
+    flat = inflated.ravel()
+    ax, ay = pts[i, 0].astype(np.float32), pts[i, 1].astype(np.float32)
+    dx, dy = pts[j, 0].astype(np.float32) - ax, pts[j, 1].astype(np.float32) - ay
+    keep = np.arange(len(i))
+    for t in _SAMPLES:  # float32: coordinates below 2^13 px are within 1e-3 px, under the margin
+        px, py = ax + np.float32(t) * dx, ay + np.float32(t) * dy
+        x, y = np.rint(px), np.rint(py)
+        inside = ((x >= 0) & (x < w) & (y >= 0) & (y < h)
+                  & (np.abs(px - x) < 0.497) & (np.abs(py - y) < 0.497))
+        hit = inside & flat[(np.clip(y, 0, h - 1).astype(np.int64) * w + np.clip(x, 0, w - 1).astype(np.int64))]
+        if hit.any():
+            live = ~hit
+            keep, ax, ay, dx, dy = keep[live], ax[live], ay[live], dx[live], dy[live]
+    i, j = i[keep], j[keep]
+    a, b = pts[i], pts[j]
+    ok = segments_feasible(inflated, a, b, contact) if len(i) else np.zeros(0, dtype=bool)
+    return i[ok], j[ok]
+
+
+def _shortest_chain(problem, pts: np.ndarray, vert: np.ndarray, s: np.ndarray | None = None,
+                    window: float = math.inf):
     """The shortest chain pts[0] -> pts[-1] of mutually visible candidates in order.
 
-    Visibility of every ordered pair goes through one :func:`graph.segments_feasible` call;
-    the consecutive path vertices ``pts[vert]`` are joined whatever it says (their segments
-    passed the rule already), so the input path is one of the chains. Returns the chain's point
-    indices (int [k]).
+    The pairs tested are those of :func:`_candidate_pairs` (all pairs when ``window`` is
+    infinite or ``s`` is None), their visibility from :func:`_visible_pairs`; the consecutive
+    path vertices ``pts[vert]`` are joined whatever it says (their segments passed the rule
+    already), so the input path is one of the chains. Dynamic programming in candidate order (a
+    DAG); memory and time follow the pairs tested, not n x n. Returns the chain's point indices
+    (int [k]).
     """
     n = len(pts)
-    i, j = np.triu_indices(n, 1)
-    vis = np.zeros((n, n), dtype=bool)
-    vis[i, j] = segments_feasible(problem.inflated, pts[i], pts[j], problem.contact)
-    vis[vert[:-1], vert[1:]] = True
-    d = pts[None, :, :] - pts[:, None, :]
-    lens = np.hypot(d[..., 0], d[..., 1])
+    if s is None or not math.isfinite(window):
+        s, window = np.zeros(n), 1.0
+    vi, vj = _visible_pairs(problem.inflated, pts, *_candidate_pairs(s, vert, window), problem.contact)
+    vi = np.concatenate([vi, vert[:-1]])
+    vj = np.concatenate([vj, vert[1:]])
+    order = np.lexsort((vi, vj))
+    vi, vj = vi[order], vj[order]
+    lens = np.hypot(*(pts[vj] - pts[vi]).T)
+    bounds = np.searchsorted(vj, np.arange(n + 1))
     dist = np.full(n, np.inf)
     pred = np.full(n, -1, dtype=np.int64)
     dist[0] = 0.0
     for k in range(1, n):
-        cand = np.where(vis[:k, k], dist[:k] + lens[:k, k], np.inf)
-        b = int(np.argmin(cand))
+        lo, hi = bounds[k], bounds[k + 1]
+        if lo == hi:
+            continue
+        cand = dist[vi[lo:hi]] + lens[lo:hi]
+        b = int(np.argmin(cand))  # the first minimum: the smallest i, as a dense row scan gives
         if np.isfinite(cand[b]):
-            dist[k], pred[k] = cand[b], b
+            dist[k], pred[k] = cand[b], vi[lo + b]
     chain = [n - 1]
     while chain[-1] != 0:
         chain.append(int(pred[chain[-1]]))
@@ -229,7 +327,7 @@ def _shortest_chain(problem, pts: np.ndarray, vert: np.ndarray):
 
 
 def shortcut(problem, xy, *, step: float = 1.0, near: float | None = None, corners: bool = True,
-             max_passes: int = 4, checked: bool = False):
+             max_passes: int = 4, checked: bool = False, window: float | None = None):
     """String pulling with the exact rule: the shortest chain of mutually visible candidates.
 
     Args:
@@ -244,6 +342,11 @@ def shortcut(problem, xy, *, step: float = 1.0, near: float | None = None, corne
       corners: also the convex obstacle corners near the path (:func:`convex_corners`).
       max_passes: passes at most (each on the previous output, while it gets shorter).
       checked: ``xy`` went through :func:`check_path` already.
+      window: px of arc length (> 0, ``math.inf`` allowed; default the larger of
+        :data:`WINDOW` and 2 x ``problem.radius``): a pass tests the visibility of every
+        two candidates at most this far apart along the path, and of every two of the path's
+        vertices (:func:`_candidate_pairs`); the shortest chain is exact over those pairs, and
+        the work grows with the path's length, not its square. ``math.inf``: every pair.
     Returns:
       (f64 [k, 2] the path, n_candidates of the last pass, passes run). Never longer than ``xy``;
       start and goal unchanged.
@@ -254,12 +357,15 @@ def shortcut(problem, xy, *, step: float = 1.0, near: float | None = None, corne
     near = max(3.0, float(problem.spacing)) if near is None else float(near)
     if not (near >= 0 and math.isfinite(near)):
         raise ValueError(f"shortcut near must be a finite number >= 0 px, got {near!r}")
-    cs = convex_corners(problem.inflated, problem.contact) if corners else None
+    window = max(WINDOW, 2.0 * float(problem.radius)) if window is None else window
+    if not (isinstance(window, (int, float, np.integer, np.floating)) and window > 0):
+        raise ValueError(f"shortcut window must be a number > 0 px (math.inf: every pair), got {window!r}")
+    cs = _corners_near(problem.inflated, problem.contact, xy, near) if corners else None
     best, best_len = xy, path_length(xy)
     n_cand, passes = len(xy), 0
     for _ in range(int(max_passes)):
-        pts, vert = _candidates(problem, best, step if passes == 0 or cs is None else None, near, cs)
-        chain = _shortest_chain(problem, pts, vert)
+        pts, vert, s = _candidates(problem, best, step if passes == 0 or cs is None else None, near, cs)
+        chain = _shortest_chain(problem, pts, vert, s, window)
         passes += 1
         n_cand = len(pts)
         new = pts[chain]
@@ -370,7 +476,7 @@ def smooth(problem, xy, *, steps: int = 300, lr: float = 0.05, w_smooth: float =
 # The public entry point
 # ----------------------------------------------------------------------------------------------
 def refine_path(problem, xy, *, continuous: bool = True, step: float = 1.0, near: float | None = None,
-                corners: bool = True, max_passes: int = 4, steps: int = 300, lr: float = 0.05,
+                corners: bool = True, max_passes: int = 4, window: float | None = None, steps: int = 300, lr: float = 0.05,
                 w_smooth: float = 2.0, w_clear: float = 4.0, margin: float = 1.5, tau: float = 0.25,
                 resample: float = 2.0) -> RefineResult:
     """Shortens a collision-free path with the exact rule, then (optionally) smooths it.
@@ -380,7 +486,7 @@ def refine_path(problem, xy, *, continuous: bool = True, step: float = 1.0, near
       xy: f [m, 2] (x, y) pixels, start first, goal last, every segment collision-free, every
         point a multiple of 1/EXACT_SCALE px (lattice points and this function's outputs are).
       continuous: run the smooth pass after the shortcut (:func:`smooth`).
-      step, near, corners, max_passes: the shortcut's candidates (:func:`shortcut`).
+      step, near, corners, max_passes, window: the shortcut's candidates and pairs (:func:`shortcut`).
       steps, lr, w_smooth, w_clear, margin, tau, resample: the smooth pass (:func:`smooth`).
     Returns:
       :class:`RefineResult`: never longer than the input, start and goal unchanged, every
@@ -404,7 +510,7 @@ def refine_path(problem, xy, *, continuous: bool = True, step: float = 1.0, near
     xy = check_path(problem, xy)
     in_len = path_length(xy)
     sc, n_cand, passes = shortcut(problem, xy, step=step, near=near, corners=corners, max_passes=max_passes,
-                                  checked=True)
+                                  checked=True, window=window)
     sc_len = path_length(sc)
     if not sc_len <= in_len:  # cannot happen (the input chain is in the graph); belt and braces
         sc, sc_len = xy, in_len

@@ -17,7 +17,7 @@ from conftest import needs_shared, shared
 from fuzzy_acs_jax import maps
 from fuzzy_acs_jax.cli import commands as cli
 from fuzzy_acs_jax.colony import ColonyConfig, Params
-from fuzzy_acs_jax.exact import check_path, optimal_path, path_length, refine_path
+from fuzzy_acs_jax.exact import check_path, optimal_path, path_length, refine, refine_path
 from fuzzy_acs_jax.graph import EXACT_SCALE, build, segment_feasible, segments_feasible
 from fuzzy_acs_jax.pipeline import PlanResult, plan_problem
 
@@ -108,6 +108,41 @@ def _small(contact, robot_radius=1.0):
     occ[3:6, 30:33] = True
     return build.build_problem(maps.from_array(occ, resolution_m=1.0, source="small"), (3, 35), (37, 3),
                                  spacing=3, radius=10, robot_radius=robot_radius, contact=contact)
+
+
+@pytest.mark.parametrize("contact", ["forbidden", "allowed"])
+def test_visibility_pretest_keeps_exactly_the_feasible_pairs(contact):
+    """The pre-test only drops pairs the exact rule refuses: the visible pairs equal the exact
+    test of every pair, on a random map with points on the exact grid (corners, off-grid ends)."""
+    rng = np.random.default_rng(3)
+    occ = rng.random((40, 50)) < 0.25
+    pts = np.concatenate([rng.integers(0, [50, 40], size=(60, 2)).astype(np.float64),
+                          np.rint(rng.uniform(-0.5, [49.5, 39.5], size=(60, 2)) * EXACT_SCALE) / EXACT_SCALE,
+                          refine.convex_corners(occ, contact)[:60]])
+    i, j = np.triu_indices(len(pts), 1)
+    vi, vj = refine._visible_pairs(occ, pts, i, j, contact)
+    exact = segments_feasible(occ, pts[i], pts[j], contact)
+    assert 0 < exact.sum() < len(i) // 2  # a map where most pairs are refused and many are not
+    assert set(zip(vi.tolist(), vj.tolist())) == set(zip(i[exact].tolist(), j[exact].tolist()))
+
+
+def test_windowed_pairs_and_local_corners(small):
+    """The default pass tests the pairs within its window and all vertex pairs, gives a path as
+    short as every pair does here, and the corners near a path come out as on the whole map."""
+    prob, xy = small
+    full = refine_path(prob, xy, continuous=False, window=math.inf)
+    assert refine_path(prob, xy, continuous=False).length == full.length
+    tight = refine_path(prob, xy, continuous=False, window=1.0)
+    assert tight.valid and full.length <= tight.length <= path_length(xy)
+    s = np.array([0.0, 1.0, 2.5, 10.0, 11.0])
+    i, j = refine._candidate_pairs(s, np.array([0, 3, 4]), 2.0)
+    assert sorted(zip(i.tolist(), j.tolist())) == [(0, 1), (0, 3), (0, 4), (1, 2), (3, 4)]
+    sub = np.array([[12.0, 20.0], [20.0, 24.0]])
+    near = refine._near_path(refine._corners_near(prob.inflated, prob.contact, sub, 3.0), sub, 3.0)
+    every = refine._near_path(refine.convex_corners(prob.inflated, prob.contact), sub, 3.0)
+    assert sorted(map(tuple, near.tolist())) == sorted(map(tuple, every.tolist()))
+    with pytest.raises(ValueError, match="window"):
+        refine_path(prob, xy, window=0.0)
 
 
 @pytest.fixture(scope="module", params=["forbidden", "allowed"])
