@@ -26,7 +26,7 @@ from .colony import ColonyConfig, ColonyResult, Params, get_preset, run_colony, 
 from .exact import optimal_path
 from .graph import Problem, build_problem
 from .maps import OccupancyMap, builtin_map, load_map, load_scen
-from .pipeline import FollowResult, NavigateResult, PlanResult, follow, navigate, plan, plan_problem
+from .pipeline import FollowResult, NavigateResult, Planner, PlanResult, follow, navigate, plan, plan_problem
 from .pursuit import DiffDrive, PursuitConfig, PursuitParams
 from .study import Query, StudySpec, load_results, load_spec, run_study, sweep
 from .util import compat as _compat
@@ -48,7 +48,7 @@ __version__ = "0.1.0"
 
 __all__ = [
     "ColonyConfig", "ColonyResult", "DiffDrive", "FollowResult", "NavigateResult", "OccupancyMap", "Params",
-    "PlanResult", "Problem", "PursuitConfig", "PursuitParams", "build_problem", "builtin_map", "follow",
+    "PlanResult", "Planner", "Problem", "PursuitConfig", "PursuitParams", "build_problem", "builtin_map", "follow",
     "get_preset", "load_map", "load_scen", "navigate", "optimal_path", "plan", "plan_problem", "run_colony",
     "solve", "sweep", "Query", "StudySpec", "load_spec", "run_study", "load_results", "enable_compile_cache"
 ]

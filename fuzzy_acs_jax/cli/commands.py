@@ -54,6 +54,8 @@ def _planning_kwargs(args, progress: _Progress) -> dict:
     """The keywords of ``pipeline.plan`` (and ``navigate``) from the shared planning options."""
     kwargs = {name: getattr(args, flag) for name, flag in PLAN_FLAGS.items()}
     kwargs.update(contact=args.contact or CONTACTS[0], refine=args.refine or False, progress=progress.stage)
+    if getattr(args, "no_graph_cache", False):
+        kwargs["graph_cache"] = False
     return {**kwargs, **_parse_overrides(args.param)}
 
 

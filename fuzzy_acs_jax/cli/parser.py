@@ -190,6 +190,14 @@ def _add_cache_arg(p):
                         "also $FUZZY_ACS_COMPILE_CACHE=off)")
 
 
+def _add_graph_cache_arg(p):
+    p.add_argument("--no-graph-cache", action="store_true",
+                   help="do not read or write the graph cache: the map's built lattice, moves and distance field, "
+                        "kept beside the compilation cache (in its 'graphs' folder, at most 2 GB, keyed by the "
+                        "map's cells, every lattice setting and the package's source) so that the next command "
+                        "on the same map skips the build")
+
+
 def _cache_epilog(epilog: str) -> str:
 
     return epilog + "\n" + help_text()
@@ -226,6 +234,7 @@ def build_parser() -> argparse.ArgumentParser:
                        description=_PLAN_HELP, epilog=_cache_epilog(_EXIT_CODES), formatter_class=raw)
     _add_planning_args(p)
     _add_cache_arg(p)
+    _add_graph_cache_arg(p)
     p.add_argument("--optimal", action="store_true", help="also compute the exact lattice optimum and the gap to it")
     p.add_argument("--json", metavar="OUT", help="write the result as JSON (written atomically; folders are created)")
     p.add_argument("--plot", metavar="OUT.png", help="write a figure: map, pheromone, best path, optimum, convergence "
@@ -236,6 +245,7 @@ def build_parser() -> argparse.ArgumentParser:
                        description=_FOLLOW_HELP, epilog=_cache_epilog(_EXIT_CODES), formatter_class=raw)
     _add_planning_args(f)
     _add_cache_arg(f)
+    _add_graph_cache_arg(f)
     f.add_argument("--waypoints", metavar="PLAN.json", help="follow the waypoints of a 'fuzzy-acs plan --json' file "
                    "instead of planning (its map is used unless MAP is given; the planning options are then unused)")
     _add_follow_args(f)
@@ -249,6 +259,7 @@ def build_parser() -> argparse.ArgumentParser:
                        description=_NAVIGATE_HELP, epilog=_cache_epilog(_NAVIGATE_EXIT), formatter_class=raw)
     _add_planning_args(n)
     _add_cache_arg(n)
+    _add_graph_cache_arg(n)
     _add_follow_args(n)
     n.add_argument("--optimal", action="store_true", help="also compute the exact lattice optimum and the gap to it")
     n.add_argument("--closed-loop", action="store_true",

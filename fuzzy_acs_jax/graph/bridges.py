@@ -107,7 +107,8 @@ def _chain(path: np.ndarray, avoid: set, free_pad: np.ndarray, pad: int, radius:
 
 
 def _join_lattice(nodes: _Nodes, stencil: _Stencil, lattice_ok: np.ndarray, inflated: np.ndarray,
-                  pixels, free_pad: np.ndarray, pad: int, radius: float, contact: str) -> list[tuple[int, int]]:
+                  pixels, free_pad: np.ndarray, pad: int, radius: float, contact: str,
+                  avoid=None) -> list[tuple[int, int]]:
     """Extra node pixels that join the pieces of the lattice's move graph inside every free-space
     component.
 
@@ -117,7 +118,8 @@ def _join_lattice(nodes: _Nodes, stencil: _Stencil, lattice_ok: np.ndarray, infl
     node - step - nearest node, its geodesic length); a minimum spanning forest of the pieces over
     the shortest bridge of each pair (Kruskal) picks one bridge per join, and :func:`_chain` puts
     nodes along it. Each piece is joined once, so the count is bounded by (pieces - components)
-    x (nodes per bridge)."""
+    x (nodes per bridge). ``avoid``: pixels no bridge node may take if another will do (default
+    the start's and the goal's)."""
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components, dijkstra
 
@@ -155,7 +157,9 @@ def _join_lattice(nodes: _Nodes, stencil: _Stencil, lattice_ok: np.ndarray, infl
             x = parent[x]
         return x
 
-    avoid = {tuple(nodes.xy[nodes.start]), tuple(nodes.xy[nodes.goal])}
+    if avoid is None:
+        avoid = {tuple(nodes.xy[nodes.start]), tuple(nodes.xy[nodes.goal])}
+    avoid = set(avoid)
     extra: dict[tuple[int, int], None] = {}
     for e in order:
         ra, rb = find(lo[e]), find(hi[e])
@@ -173,10 +177,9 @@ def _attach_ends(nodes: _Nodes, full_nbr: np.ndarray, full_ok: np.ndarray, label
                  free_pad: np.ndarray, pad: int, radius: float, contact: str) -> list[tuple[int, int]]:
     """Extra node pixels that join the start (the goal) to the other nodes of its free-space
     component when it has no move to (from) any of them: a chain along the geodesic to the nearest
-    one (the goal (start) when there is no other)."""
+    one (the goal (start) when there is no other). ``pixels()`` gives :func:`_pixel_graph`."""
     from scipy.sparse.csgraph import dijkstra
 
-    graph = pixels[0]
     n, w = len(nodes.xy), labels.shape[1]
     start, goal = nodes.start, nodes.goal
     comp = labels[nodes.xy[:, 1], nodes.xy[:, 0]]
@@ -196,7 +199,7 @@ def _attach_ends(nodes: _Nodes, full_nbr: np.ndarray, full_ok: np.ndarray, label
             if direct or comp[other] != comp[end]:
                 continue
             targets, direct = np.array([other]), True
-        dist, pred = dijkstra(graph, indices=int(nodes.xy[end, 1] * w + nodes.xy[end, 0]), return_predecessors=True)
+        dist, pred = dijkstra(pixels()[0], indices=int(nodes.xy[end, 1] * w + nodes.xy[end, 0]), return_predecessors=True)
         pix = nodes.xy[targets, 1] * w + nodes.xy[targets, 0]
         ids = _path_to_root(pred, int(pix[np.argmin(dist[pix])]))[::-1]
         path = np.stack([np.asarray(ids) % w, np.asarray(ids) // w], axis=1)
@@ -206,16 +209,28 @@ def _attach_ends(nodes: _Nodes, full_nbr: np.ndarray, full_ok: np.ndarray, label
 
 
 def _connected_moves(nodes: _Nodes, stencil: _Stencil, inflated: np.ndarray, labels: np.ndarray, spacing: int,
-                     radius: float, contact: str, node_set: str = "connected"):
+                     radius: float, contact: str, node_set: str = "connected", base=None):
     """``nodes="connected"`` / ``"bridged"``: the extra nodes (:func:`_join_lattice`, then :func:`_attach_ends`) and
-    the full-layout moves of the augmented node set. Returns ((full_nbr, full_ok), nodes)."""
+    the full-layout moves of the augmented node set. Returns ((full_nbr, full_ok), nodes).
+    ``base``: a :class:`base.MapBase` whose lattice moves and bridges are used where they are the
+    ones this query would compute (module :mod:`base`)."""
     pad = _pad_for(radius, spacing)
     free_pad = _padded_free(inflated, pad)
-    lattice_ok = _lattice_moves(nodes, stencil, free_pad, pad, spacing, contact)
+    lattice_ok = base.lattice_ok if base is not None else _lattice_moves(nodes, stencil, free_pad, pad, spacing, contact)
     if spacing == 1:  # every free pixel is a node and every unit step a move: nothing to add
         return _moves(nodes, stencil, inflated, spacing, radius, contact, lattice_ok), nodes
-    pixels = _pixel_graph(inflated, contact, diagonal=radius * radius >= 2.0)
-    extra = _join_lattice(nodes, stencil, lattice_ok, inflated, pixels, free_pad, pad, radius, contact)
+    lazy = {}
+
+    def pixels():  # the free pixels' graph, only where a query needs it (it is the size of the map)
+        if "g" not in lazy:
+            lazy["g"] = _pixel_graph(inflated, contact, diagonal=radius * radius >= 2.0)
+        return lazy["g"]
+
+    ends = {tuple(nodes.xy[nodes.start]), tuple(nodes.xy[nodes.goal])}
+    if base is not None and nodes.goal >= nodes.n_lat and not ends & set(map(tuple, base.bridges.tolist())):
+        extra = [tuple(p) for p in base.bridges.tolist()]  # what _join_lattice gives this query (base.py)
+    else:
+        extra = _join_lattice(nodes, stencil, lattice_ok, inflated, pixels(), free_pad, pad, radius, contact)
     nodes = _with_extras(nodes, extra, spacing)
     full = _moves(nodes, stencil, inflated, spacing, radius, contact, lattice_ok)
     have = set(extra)
@@ -226,7 +241,7 @@ def _connected_moves(nodes: _Nodes, stencil: _Stencil, inflated: np.ndarray, lab
         full = _moves(nodes, stencil, inflated, spacing, radius, contact, lattice_ok)
     if node_set == "bridged":
         have = set(map(tuple, nodes.xy.tolist()))
-        more = [p for p in _spanner(nodes, *full, inflated, pixels, free_pad, pad, radius, contact) if p not in have]
+        more = [p for p in _spanner(nodes, *full, inflated, pixels(), free_pad, pad, radius, contact) if p not in have]
         if more:
             nodes = _with_extras(nodes, extra + more, spacing)
             full = _moves(nodes, stencil, inflated, spacing, radius, contact, lattice_ok)
@@ -298,15 +313,15 @@ def _spanner(nodes: _Nodes, full_nbr: np.ndarray, full_ok: np.ndarray, inflated:
 
 
 def _host_moves(inflated: np.ndarray, labels: np.ndarray, spacing: int, radius: float, contact: str, node_set: str,
-                start_xy, goal_xy):
+                start_xy, goal_xy, base=None):
     """The host part of :func:`build_problem` (checked settings): nodes, stencil and the compact
     move table. Returns (nodes, stencil, nbr, valid, full_slot, extra_col int64 [n])."""
     nodes = _nodes(inflated, spacing, start_xy, goal_xy)
     stencil = _stencil(spacing, radius)
     if node_set == "lattice":
-        full = _moves(nodes, stencil, inflated, spacing, radius, contact)
+        full = _moves(nodes, stencil, inflated, spacing, radius, contact, None if base is None else base.lattice_ok)
     else:
-        full, nodes = _connected_moves(nodes, stencil, inflated, labels, spacing, radius, contact, node_set)
+        full, nodes = _connected_moves(nodes, stencil, inflated, labels, spacing, radius, contact, node_set, base)
     nbr, valid, full_slot = _compact(*full)
     extra_col = -np.ones(len(nodes.xy), dtype=np.int64)
     extra_col[len(nodes.xy) - nodes.n_extra:] = len(stencil.offsets) + np.arange(nodes.n_extra)

@@ -15,6 +15,7 @@ rule, which lets it touch blocked squares' edges and corners), then packed into 
 """
 from __future__ import annotations
 
+import jax
 import numpy as np
 
 from .. import maps as maps_lib
@@ -39,6 +40,7 @@ def build_problem(
     ray_range: float | None = None,
     contact: str = "forbidden",
     nodes: str = "lattice",
+    base=None,
 ) -> Problem:
     """Builds the lattice, the stencil, the feasible moves and the polar rays for one request.
 
@@ -76,6 +78,10 @@ def build_problem(
         one per touching pair; several times the nodes of ``"connected"`` where the lattice breaks
         up, much shorter optima). ``Problem.joined`` says whether the moves lead from the start to
         the goal wherever the free space does (every node set).
+      base: None, or a :class:`base.MapBase` of this map and these settings
+        (:func:`base.map_base`): its query-independent parts are used instead of being computed
+        again (the same problem, bit for bit); a base of other settings or another map is a
+        ProblemError.
 
     Returns:
       A :class:`Problem`. Raises :class:`ProblemError` naming any bad value, before compiling.
@@ -87,8 +93,16 @@ def build_problem(
     goal_xy = _check_point("goal", goal, m)
     if start_xy == goal_xy:
         raise ProblemError(f"start and goal are the same point {start_xy}")
-    dist = maps_lib.distance_field(m.occupied)
-    inflated = maps_lib.inflate(m.occupied, robot_radius, dist)
+    settings = dict(spacing=spacing, radius=radius, robot_radius=robot_radius, n_rays=n_rays, ray_range=ray_range,
+                    contact=contact, nodes=nodes)
+    if base is not None and (base.settings != settings or base.inflated.shape != m.occupied.shape):
+        raise ProblemError(f"build_problem base was built for {base.settings} on a "
+                           f"{base.inflated.shape[1]} x {base.inflated.shape[0]} px map, not {settings} on this one")
+    if base is None:
+        dist = maps_lib.distance_field(m.occupied)
+        inflated = maps_lib.inflate(m.occupied, robot_radius, dist)
+    else:
+        dist, inflated = base.distance, base.inflated
     if inflated.all():
         raise ProblemError(f"map {m.source!r}: no free cell is left after inflating by robot radius {robot_radius:g} px")
     _check_clear("start", start_xy, inflated, dist, robot_radius)
@@ -100,20 +114,25 @@ def build_problem(
     # is 0.2-0.3 s of a CLI command); the start and goal are apart exactly when the wavefront does
     # not reach the start: its steps join 4-connected pixels (a diagonal step needs a free side
     # pixel under both contacts), and every 4-connected step is one of them
-    labels = free_components(inflated) if node_set != "lattice" else None
+    labels = None if node_set == "lattice" else free_components(inflated) if base is None else base.labels
     nodes, stencil, nbr, valid, full_slot, extra_col = _host_moves(inflated, labels, spacing, radius, contact, node_set,
-                                                                   start_xy, goal_xy)
+                                                                   start_xy, goal_xy, base)
     step_len, sector, clearance = _move_terms(nodes.xy, nbr, valid, dist, robot_radius, n_rays)
     goal_dist, goal_geo, goal_slot = _goal_terms(nodes.xy, wave, goal_xy, nbr, nodes.goal)
     goal_cost = _graph_cost_to_go(nbr, step_len, nodes.goal)
-    rays = _rays(m.occupied, nodes.xy, n_rays, ray_range)
+    if base is None:
+        seg_clear = _segment_clearance(nodes.xy, nbr, valid, dist, robot_radius)
+        rays = _rays(m.occupied, nodes.xy, n_rays, ray_range)
+    else:
+        seg_clear, rays = _from_base(base, nodes, stencil, nbr, valid, full_slot, dist, robot_radius, m.occupied,
+                                     n_rays, ray_range)
     separated = not np.isfinite(wave[start_xy[1], start_xy[0]])
     joined = bool(separated or _reaches(nbr, nodes.start, nodes.goal))
 
     f32, i32 = (lambda a: _device(a, np.float32)), (lambda a: _device(a, np.int32))
     graph = MoveGraph(
         xy=f32(nodes.xy), nbr=i32(nbr), step_len=f32(step_len), clearance=f32(clearance),
-        seg_clear=f32(_segment_clearance(nodes.xy, nbr, valid, dist, robot_radius)), sector=i32(sector), rays=f32(rays), goal_dist=f32(goal_dist), goal_geo=f32(goal_geo),
+        seg_clear=f32(seg_clear), sector=i32(sector), rays=f32(rays), goal_dist=f32(goal_dist), goal_geo=f32(goal_geo),
         goal_cost=f32(goal_cost), goal_slot=i32(goal_slot), anchor=i32(nodes.anchor), full_slot=i32(full_slot),
         off_index=i32(stencil.off_index), extra_col=i32(extra_col), start=i32(nodes.start), goal=i32(nodes.goal),
         radius=f32(radius), robot_radius=f32(robot_radius),
@@ -122,3 +141,24 @@ def build_problem(
                    spacing=spacing, radius=float(radius), robot_radius=float(robot_radius), graph=graph,
                    n_lattice=nodes.n_lat, offsets=stencil.offsets, n_rays=n_rays, contact=contact,
                    nodes=node_set, n_extra=nodes.n_extra, joined=joined)
+
+
+def _from_base(base, nodes, stencil, nbr, valid, full_slot, dist, robot_radius: float, occupied, n_rays: int,
+               ray_range: float):
+    """The segment clearances and rays of a build on a base: the lattice moves' and lattice
+    nodes' from the base, the rest (moves of the start, goal and extra nodes, moves into them,
+    their rays) computed here. Returns (seg_clear f64 [n, K], rays f32 [n, n_rays])."""
+    n_lat = nodes.n_lat
+    seg = np.zeros(nbr.shape, np.float64)
+    fresh = valid.copy()
+    rows, cols = np.nonzero(full_slot[:n_lat, stencil.in_reach] >= 0)  # lattice rows, in-reach stencil slots
+    slots = full_slot[rows, stencil.in_reach[cols]]
+    seg[rows, slots] = base.seg_clear[rows, cols]
+    fresh[rows, slots] = False
+    if fresh.any():
+        seg = np.where(fresh, _segment_clearance(nodes.xy, nbr, fresh, dist, robot_radius), seg)
+    rays = np.empty((len(nodes.xy), n_rays), np.float32)
+    rays[:n_lat] = base.rays
+    if len(nodes.xy) > n_lat:  # the few off-lattice nodes (the same rays as cast with all: _rays)
+        rays[n_lat:] = np.asarray(_rays(occupied, nodes.xy[n_lat:], n_rays, ray_range))
+    return seg, jax.device_put(rays)

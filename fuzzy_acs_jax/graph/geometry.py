@@ -429,24 +429,32 @@ def _ragged_rows(per_unique, inv, row_shape):
     return owner, flat[index]
 
 
-@functools.partial(jax.jit, static_argnames=("n_rays", "ray_range", "step"))
 def _cast_rays(blocked_pad, pad, src, n_rays: int, ray_range: float, step: float = 0.5):
     """f32[n, n_rays]: distance from each source pixel to the first blocked pixel along each ray.
 
-    Rays start at the pixel centre and are sampled every ``step`` px (nearest pixel); the result is
-    capped at ``ray_range``. Direction k has angle 2 pi k / n_rays in image coordinates
-    (x right, y down), the same convention as the move sectors.
+    Rays start at the pixel centre and are sampled every ``step`` px (nearest pixel, ties to
+    even); the result is capped at ``ray_range``. Direction k has angle 2 pi k / n_rays in image
+    coordinates (x right, y down), the same convention as the move sectors. The sample offsets
+    ``t dir`` are one float32 table made on the host, so a sample is one addition on the device:
+    a node's rays are the same bits whatever program, batch or device casts them.
 
     Args:
       blocked_pad: bool [H + 2 pad, W + 2 pad], blocked (the border too); src: [n, 2] (x, y) pixels.
     """
     n_samples = int(math.ceil(ray_range / step))
-    t = (jnp.arange(1, n_samples + 1, dtype=jnp.float32) * step)  # [S]
-    ang = 2 * jnp.pi * jnp.arange(n_rays, dtype=jnp.float32) / n_rays
-    dirs = jnp.stack([jnp.cos(ang), jnp.sin(ang)], axis=-1)  # [n_rays, 2]
+    t = np.arange(1, n_samples + 1, dtype=np.float32) * np.float32(step)  # [S]
+    ang = (2 * np.pi * np.arange(n_rays, dtype=np.float64) / n_rays)
+    dirs = np.stack([np.cos(ang), np.sin(ang)], axis=-1).astype(np.float32)  # [n_rays, 2]
+    offs = (t[None, :, None] * dirs[:, None, :]).astype(np.float32)  # [n_rays, S, 2]
+    return _cast_rays_kernel(blocked_pad, pad, src, jax.device_put(offs), jax.device_put(t), float(ray_range))
+
+
+@functools.partial(jax.jit, static_argnames=("ray_range",))
+def _cast_rays_kernel(blocked_pad, pad, src, offs, t, ray_range: float):
+    """:func:`_cast_rays` on the device: offs f32 [n_rays, S, 2], t f32 [S]."""
 
     def one(p):
-        pts = p[None, None, :] + t[None, :, None] * dirs[:, None, :]  # [n_rays, S, 2]
+        pts = p[None, None, :] + offs  # [n_rays, S, 2]
         ix = jnp.round(pts[..., 0]).astype(jnp.int32) + pad
         iy = jnp.round(pts[..., 1]).astype(jnp.int32) + pad
         hit = blocked_pad[iy, ix]  # [n_rays, S]

@@ -24,15 +24,23 @@ class _Nodes(NamedTuple):
     n_extra: int = 0       # extra nodes (nodes="connected"): the last n_extra rows
 
 
-def _nodes(inflated: np.ndarray, spacing: int, start_xy, goal_xy) -> _Nodes:
-    """The free lattice points of ``inflated`` (bool [H, W]), then the start and the goal when
-    they are not lattice points themselves."""
+def _lattice_nodes(inflated: np.ndarray, spacing: int) -> _Nodes:
+    """The free lattice points of ``inflated`` (bool [H, W]) alone (start and goal: past the end)."""
     h, w = inflated.shape
     ly, lx = np.nonzero(~inflated[::spacing, ::spacing])
     lat = np.stack([lx * spacing, ly * spacing], axis=1).astype(np.int64)  # [n_lat, 2] pixels
     n_lat = len(lat)
     lat_index = -np.ones((math.ceil(h / spacing), math.ceil(w / spacing)), dtype=np.int64)
     lat_index[ly, lx] = np.arange(n_lat)
+    return _Nodes(xy=lat, anchor=np.stack([lx, ly], axis=1).astype(np.int64),
+                  lat_index=lat_index, n_lat=n_lat, start=n_lat, goal=n_lat + 1)
+
+
+def _nodes(inflated: np.ndarray, spacing: int, start_xy, goal_xy) -> _Nodes:
+    """The free lattice points of ``inflated`` (bool [H, W]), then the start and the goal when
+    they are not lattice points themselves."""
+    base = _lattice_nodes(inflated, spacing)
+    lat, lat_index, n_lat = base.xy, base.lat_index, base.n_lat
 
     def node_of(x, y):
         if x % spacing == 0 and y % spacing == 0:

@@ -75,10 +75,19 @@ def _goal_terms(xy, wave, goal_xy, nbr, goal_node: int):
 
 
 def _rays(occupied, xy, n_rays: int, ray_range: float) -> jax.Array:
-    """f32 [n, n_rays]: obstacle distance per direction from every node, on the *uninflated* map."""
+    """f32 [n, n_rays]: obstacle distance per direction from every node, on the *uninflated* map.
+
+    The nodes are padded to a multiple of 64 (the cast's batch): every node then goes through the
+    same compiled batch, so a node's rays do not depend on how many nodes are cast with it (a
+    remainder batch is another program, whose rounding at a sample's half-pixel tie can differ)."""
     rpad = int(math.ceil(ray_range)) + 2
     blocked_pad = ~_padded_free(occupied, rpad)
-    return _cast_rays(_device(blocked_pad, bool), rpad, _device(xy, np.int32), n_rays=n_rays, ray_range=float(ray_range))
+    xy = np.asarray(xy)
+    n = len(xy)
+    m = max(-(-n // 64) * 64, 64)
+    src = np.concatenate([xy, np.zeros((m - n, 2), xy.dtype)]) if m > n else xy
+    out = _cast_rays(_device(blocked_pad, bool), rpad, _device(src, np.int32), n_rays=n_rays, ray_range=float(ray_range))
+    return out if m == n else out[:n]
 
 
 def _device(a, dtype) -> jax.Array:

@@ -13,11 +13,12 @@ from .closed_loop import (
 )
 from .following import check_segments, follow
 from .navigation import navigate
-from .planning import PLAN_DEFAULTS, REFINE_MODES, plan, plan_closed_loop, plan_problem
+from .planner import clear_memory_cache, graph_cache_dir
+from .planning import PLAN_DEFAULTS, REFINE_MODES, Planner, plan, plan_closed_loop, plan_problem
 from .results import FollowResult, NavigateResult, PlanResult
 
 __all__ = [
     "PLAN_DEFAULTS", "ClosedLoop", "FollowResult", "LoopParams", "LoopStats", "MATLAB_PURSUIT", "NavigateResult",
-    "PlanResult", "REFINE_MODES", "check_segments", "default_horizon", "follow", "loop_config",
+    "PlanResult", "Planner", "REFINE_MODES", "check_segments", "clear_memory_cache", "graph_cache_dir", "default_horizon", "follow", "loop_config",
     "make_closed_loop_solver", "navigate", "plan", "plan_closed_loop", "plan_problem", "robot_cost", "run"
 ]

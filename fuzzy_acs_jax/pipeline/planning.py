@@ -25,13 +25,16 @@ from .. import maps as maps_lib
 from ..colony import COSTS, ColonyConfig, Params, check_problem_fits, check_seed, edge_cost, get_preset, make_solver
 from ..exact import optimal_path, refine_path, turn_optimum
 from ..graph import Problem, ProblemError, build_problem, check_contact, check_nodes, fewest_moves, path_cost
-from ..maps import check_resolution, default_robot_radius, load_plan_map
-from ..util import CacheEvents, check_type, compile_cache
+from ..graph.base import MapBase, base_key
+from ..graph.checks import _check_point, _check_settings
+from ..maps import check_resolution, default_robot_radius, load_plan_map, with_resolution
+from ..util import CacheEvents, check_type, compile_cache, source_digest
 from . import closed_loop as closed_loop_lib
 from .closed_loop import ClosedLoop, LoopParams
+from .planner import cached_base, graph_cache_dir
 from .results import PlanResult
 
-__all__ = ["plan_closed_loop", "plan", "plan_problem", "REFINE_MODES", "PLAN_DEFAULTS"]
+__all__ = ["Planner", "plan_closed_loop", "plan", "plan_problem", "REFINE_MODES", "PLAN_DEFAULTS"]
 
 
 #: ``refine=`` values: off, the exact shortcut only, shortcut then the smooth pass (True = "continuous").
@@ -135,7 +138,6 @@ def plan_problem(problem: Problem, params: Params, config: ColonyConfig, *, seed
                           optimal_cost=math.inf if optimal else None)
     loop_info = None
     if closed_loop is not None:
-
         check_type(closed_loop, ClosedLoop, "closed_loop must be a pipeline.ClosedLoop")
         report("compiling and running the closed-loop colony (the robot drives every ant's path)")
         out, base_cost, loop_info = closed_loop_lib.run(problem, params, config, closed_loop, seed, timing)
@@ -177,6 +179,87 @@ def plan_problem(problem: Problem, params: Params, config: ColonyConfig, *, seed
                       optimal_cost=optimal_cost, turn_optimum=t_opt, closed_loop=loop_info, **lattice)
 
 
+class Planner:
+    """One map, robot and node-set settings; :meth:`plan` answers queries on them.
+
+    Args:
+      map: an :class:`maps.OccupancyMap`, a file path, or None for the built-in map.
+      resolution_m, spacing, radius, robot_radius, contact, nodes: as :func:`pipeline.plan`.
+      n_rays, ray_range: the polar rays (:func:`graph.build_problem`).
+      graph_cache: where the built base is kept on disk (:func:`graph_cache_dir`): None (default:
+        beside the compile cache when that is on), False (never), or a folder.
+      progress: ``f(text)`` told what is being done.
+
+    Bad settings raise before anything is built; the base is built at the first query, after
+    that query's start and goal passed their checks (or with :meth:`build`).
+    """
+
+    def __init__(self, map: maps_lib.OccupancyMap | str | None = None, *, resolution_m: float | None = None,
+                 spacing: int = 10, radius: float = 150.0, robot_radius: float | None = None,
+                 contact: str = "forbidden", nodes: str = "lattice", n_rays: int = 72,
+                 ray_range: float | None = None, graph_cache=None, progress: Callable[[str], None] | None = None):
+        check_contact(contact, "Planner", error=ProblemError)
+        check_nodes(nodes, "Planner")
+        check_resolution(resolution_m, "Planner")
+        self.cache_dir = graph_cache_dir(graph_cache)
+        m = maps_lib.builtin_map() if map is None else (map if isinstance(map, maps_lib.OccupancyMap)
+                                                         else maps_lib.load_map(map))
+        self.map = with_resolution(m, resolution_m)
+        self.builtin = map is None
+        if robot_radius is None:
+            robot_radius = default_robot_radius(self.map, metric=True if resolution_m is not None else None)
+        spacing, radius, robot_radius, n_rays, ray_range = _check_settings(
+            self.map, spacing, radius, robot_radius, n_rays, ray_range, contact, nodes)
+        self.settings = dict(spacing=spacing, radius=radius, robot_radius=robot_radius, n_rays=n_rays,
+                             ray_range=ray_range, contact=contact, nodes=nodes)
+        self.progress = progress
+        self._base: MapBase | None = None
+        self.timing: dict = {}
+
+    @property
+    def key(self) -> str:
+        """The base's key: the map's cells, the settings, the package's source digest."""
+        if "_key" not in self.__dict__:
+            self._key = base_key(self.map, self.settings, source_digest())
+        return self._key
+
+    def build(self) -> MapBase:
+        """The base: from this process, else the disk cache, else built (and then cached)."""
+        if self._base is None:
+            self._base = cached_base(self.map, self.settings, self.key, self.cache_dir, self.progress, self.timing)
+        return self._base
+
+    def check_query(self, start, goal) -> tuple[tuple[int, int], tuple[int, int]]:
+        """The start and goal as (x, y) ints, on the map and off its obstacles (cheap: nothing is
+        built); the defaults are the thesis's on the built-in map. ProblemError otherwise."""
+        if self.builtin:
+            _, start, goal = load_plan_map(None, start, goal)
+        elif start is None or goal is None:
+            raise ValueError("start and goal are required for a map other than the built-in one")
+        return _check_point("start", start, self.map), _check_point("goal", goal, self.map)
+
+    def problem(self, start=None, goal=None) -> Problem:
+        """The planning problem of one query on the base (:func:`graph.build_problem`)."""
+        start, goal = self.check_query(start, goal)
+        base = self.build()
+        s = self.settings
+        return build_problem(self.map, start, goal, spacing=s["spacing"], radius=s["radius"],
+                             robot_radius=s["robot_radius"], n_rays=s["n_rays"], ray_range=s["ray_range"],
+                             contact=s["contact"], nodes=s["nodes"], base=base)
+
+    def plan(self, start=None, goal=None, **options):
+        """Plans one query: :func:`pipeline.plan`'s keywords other than the map's and the lattice's
+        (cost, preset, seed, optimal, n_ants, n_iters, max_steps, progress, refine, closed_loop,
+        and any :class:`Params` field). Returns a :class:`pipeline.PlanResult`."""
+        return _plan_on(self, start, goal, **options)
+
+    def __repr__(self) -> str:
+        s = self.settings
+        return (f"Planner({self.map.source!r}, {self.map.width} x {self.map.height} px, spacing {s['spacing']}, "
+                f"radius {s['radius']:g}, robot radius {s['robot_radius']:g} px, nodes {s['nodes']!r}, "
+                f"contact {s['contact']!r}, graph cache {self.cache_dir or 'off'})")
+
+
 def plan(
     map: maps_lib.OccupancyMap | str | None = None,
     start=None,
@@ -198,9 +281,10 @@ def plan(
     progress: Callable[[str], None] | None = None,
     refine=False,
     closed_loop=None,
+    graph_cache=None,
     **param_overrides,
 ) -> PlanResult:
-    """Plans a path with a named preset.
+    """Plans a path with a named preset (one query of a :class:`Planner` on the map).
 
     Args:
       map: an :class:`maps.OccupancyMap`, a file path, or None for the built-in thesis-like map.
@@ -245,28 +329,43 @@ def plan(
         for the robot's time to goal plus a clearance-margin penalty (a collision is never the
         best); the walk is the preset's (``safe``: the clearance cost's). Not with ``cost="turn"``.
         ``closed_loop`` in the result says what the robot did.
+      graph_cache: where the map's built graph is kept for the next query or command
+        (:func:`planner.graph_cache_dir`): None (default: beside the compile cache when that is
+        on, as in the CLI), False (never), or a folder. This process keeps the last few anyway.
       **param_overrides: any :class:`Params` field, e.g. ``alpha=2.0``.
 
     Returns:
-      :class:`PlanResult`; ``timing`` holds ``load_s``, ``build_s``, ``preset_s``, ``optimum_s``
+      :class:`PlanResult`; ``timing`` holds ``load_s``, ``build_s`` (of which ``graph_s`` the map's
+      part; ``graph_cached`` 1.0 when that came from a cache), ``preset_s``, ``optimum_s``
       or ``reachability_s``, ``compile_s``, ``run_s``, ``refine_s`` (with ``refine``) and
       ``total_s`` (seconds).
     """
     check_contact(contact, "plan", error=ProblemError)  # before the map is loaded
     check_nodes(nodes, "plan")
+    _check_options(cost, refine, closed_loop, param_overrides)
+    check_resolution(resolution_m, "plan")
+    t0 = time.perf_counter()
+    (progress or (lambda text: None))("loading the map")
+    planner = Planner(map, resolution_m=resolution_m, spacing=spacing, radius=radius, robot_radius=robot_radius,
+                      contact=contact, nodes=nodes, graph_cache=graph_cache, progress=progress)
+    load_s = time.perf_counter() - t0
+    res = _plan_on(planner, start, goal, cost=cost, preset=preset, seed=seed, optimal=optimal, n_ants=n_ants,
+                   n_iters=n_iters, max_steps=max_steps, progress=progress, refine=refine, closed_loop=closed_loop,
+                   **param_overrides)
+    res.timing.update(load_s=load_s, total_s=time.perf_counter() - t0)
+    return res
+
+
+def _check_options(cost, refine, closed_loop, param_overrides) -> dict:
+    """The query options of :func:`plan` checked (before anything is built); returns the
+    parameter overrides as floats, their names and ranges checked by :class:`Params`."""
     check_refine(refine)
     if cost not in COSTS:
         raise ValueError(f"plan cost must be one of {', '.join(repr(c) for c in COSTS)}, got {cost!r}")
-    check_resolution(resolution_m, "plan")
     if closed_loop is not None:
-
         check_type(closed_loop, ClosedLoop, "plan closed_loop must be None or a pipeline.ClosedLoop")
         if cost == "turn":
             raise ValueError("the closed-loop colony walks under cost 'length' or 'clearance', not 'turn'")
-    report = progress or (lambda text: None)
-    t0 = time.perf_counter()
-    report("loading the map")
-    m, start, goal = load_plan_map(map, start, goal, resolution_m)
     values = {}
     for k, v in param_overrides.items():
         try:
@@ -274,18 +373,27 @@ def plan(
         except (TypeError, ValueError):
             raise ValueError(f"parameter {k} must be a number, got {v!r}") from None
     Params().replace(**values)  # names and ranges, by Params' own checks, before the lattice is built
+    return values
+
+
+def _plan_on(planner: Planner, start, goal, *, cost: str = "length", preset: str = "default", seed: int = 0,
+             optimal: bool = False, n_ants: int | None = None, n_iters: int | None = None,
+             max_steps: int | None = None, progress: Callable[[str], None] | None = None, refine=False,
+             closed_loop=None, **param_overrides) -> PlanResult:
+    """One query of :func:`plan` on a :class:`Planner`: the options checked, then the start and
+    goal, then the problem on the planner's base, the preset and the colony."""
+    values = _check_options(cost, refine, closed_loop, param_overrides)
     weighted = [k for k in ("w_turn", "w_moves") if values.get(k, 0.0) != 0.0]
     if weighted and cost != "turn":
         raise ValueError(f"{' and '.join(weighted)} {'act' if len(weighted) > 1 else 'acts'} only under the turn-aware cost: pass cost='turn' (--cost turn)")
     if values.get("w_clear", 0.0) != 0.0 and not (cost == "clearance" or (preset == "safe" and cost == "length")):
         raise ValueError("w_clear acts only under the clearance cost: pass cost='clearance' (--cost clearance) "
                          "or preset='safe'")
-    if robot_radius is None:
-        robot_radius = default_robot_radius(m, metric=True if resolution_m is not None else None)
     t1 = time.perf_counter()
-    report("building the lattice and the moves")
-    prob = build_problem(m, start, goal, spacing=spacing, radius=radius, robot_radius=robot_radius, contact=contact,
-                         nodes=nodes)
+    start, goal = planner.check_query(start, goal)  # before the base is built
+    if progress is not None:
+        planner.progress = progress
+    prob = planner.problem(start, goal)
     t2 = time.perf_counter()
     pre = get_preset(preset, prob, cost=cost)
     params = pre.params.replace(**values)
@@ -294,7 +402,9 @@ def plan(
     t3 = time.perf_counter()
     res = plan_problem(prob, params, config, seed=seed, optimal=optimal, preset=preset, progress=progress,
                        refine=refine, closed_loop=closed_loop)
-    res.timing.update(load_s=t1 - t0, build_s=t2 - t1, preset_s=t3 - t2, total_s=time.perf_counter() - t0)
+    res.timing.update(build_s=t2 - t1, preset_s=t3 - t2, graph_s=planner.timing.get("base_s", 0.0),
+                      graph_cached=float(planner.timing.get("base_source") in ("memory", "disk")),
+                      total_s=time.perf_counter() - t1)
     return res
 
 
@@ -322,8 +432,6 @@ def plan_closed_loop(problem: Problem, params: Params | None = None, config: Col
       (:func:`run`); ``cost`` is the path's cost under ``config.cost``, ``colony.best_length``
       the robot cost. No drivable path is a result (``success`` False, the reason).
     """
-    pass
-
     check_type(problem, Problem, "problem must be a fuzzy_acs_jax.Problem")
     spec = ClosedLoop(loop, dt, mode, integrator, horizon)
     if params is None or config is None:

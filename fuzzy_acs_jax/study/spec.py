@@ -23,8 +23,9 @@ import numpy as np
 from .. import maps as maps_lib
 from ..colony import PARAM_RANGES, PRESETS, ColonyConfig, Params, check_problem_fits, check_seed, get_preset
 from ..exact import optimal_path
-from ..graph import Problem, ProblemError, build_problem
+from ..graph import Problem, ProblemError
 from ..maps import default_robot_radius
+from ..pipeline import Planner
 from ..util import check_type
 
 __all__ = ["SpecError", "Query", "StudySpec", "ResolvedQuery", "ResolvedStudy", "load_spec", "resolve", "STREAMS", "MAX_SEEDS"]
@@ -412,8 +413,8 @@ def resolve(spec: StudySpec, *, progress=None) -> ResolvedStudy:
             if progress:
                 progress(f"building query {len(resolved)}: {os.path.basename(path)} {start} -> {goal}")
             try:
-                prob = build_problem(m, start, goal, spacing=spacing, radius=radius, robot_radius=rr,
-                                     contact=q.contact, nodes=q.nodes)
+                prob = Planner(m, spacing=spacing, radius=radius, robot_radius=rr, contact=q.contact,
+                               nodes=q.nodes).problem(start, goal)  # the map's part built once
             except (ProblemError, ValueError) as e:
                 raise err(where, str(e)) from None
             pre = get_preset(spec.preset, prob)

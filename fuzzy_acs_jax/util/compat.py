@@ -52,7 +52,7 @@ MOVED = {
     "reference_numba": ("baselines.numba_colony", "colony.params", "graph.types", "colony.acs",),
     "reference_numpy": ("baselines.numpy_colony", "colony.params", "graph.types",),
     "reference_pursuit_numpy": ("baselines.numpy_pursuit",),
-    "refine": ("exact.refine", "graph.geometry",),
+    "refine": ("exact.refine", "exact.visibility", "graph.geometry",),
     "rollout": ("pursuit.rollouts", "pursuit.kinematics", "pursuit.types", "pursuit.controller",),
     "study": ("study.run", "study.layout", "colony.params", "study.spec", "colony.acs", "util.records",),
     "study_report": ("study.reporting", "study.sweeps",),

@@ -17,7 +17,7 @@ from conftest import needs_shared, shared
 from fuzzy_acs_jax import maps
 from fuzzy_acs_jax.cli import commands as cli
 from fuzzy_acs_jax.colony import ColonyConfig, Params
-from fuzzy_acs_jax.exact import check_path, optimal_path, path_length, refine, refine_path
+from fuzzy_acs_jax.exact import check_path, optimal_path, path_length, refine_path, visibility
 from fuzzy_acs_jax.graph import EXACT_SCALE, build, segment_feasible, segments_feasible
 from fuzzy_acs_jax.pipeline import PlanResult, plan_problem
 
@@ -118,9 +118,9 @@ def test_visibility_pretest_keeps_exactly_the_feasible_pairs(contact):
     occ = rng.random((40, 50)) < 0.25
     pts = np.concatenate([rng.integers(0, [50, 40], size=(60, 2)).astype(np.float64),
                           np.rint(rng.uniform(-0.5, [49.5, 39.5], size=(60, 2)) * EXACT_SCALE) / EXACT_SCALE,
-                          refine.convex_corners(occ, contact)[:60]])
+                          visibility.convex_corners(occ, contact)[:60]])
     i, j = np.triu_indices(len(pts), 1)
-    vi, vj = refine._visible_pairs(occ, pts, i, j, contact)
+    vi, vj = visibility._visible_pairs(occ, pts, i, j, contact)
     exact = segments_feasible(occ, pts[i], pts[j], contact)
     assert 0 < exact.sum() < len(i) // 2  # a map where most pairs are refused and many are not
     assert set(zip(vi.tolist(), vj.tolist())) == set(zip(i[exact].tolist(), j[exact].tolist()))
@@ -135,11 +135,11 @@ def test_windowed_pairs_and_local_corners(small):
     tight = refine_path(prob, xy, continuous=False, window=1.0)
     assert tight.valid and full.length <= tight.length <= path_length(xy)
     s = np.array([0.0, 1.0, 2.5, 10.0, 11.0])
-    i, j = refine._candidate_pairs(s, np.array([0, 3, 4]), 2.0)
+    i, j = visibility._candidate_pairs(s, np.array([0, 3, 4]), 2.0)
     assert sorted(zip(i.tolist(), j.tolist())) == [(0, 1), (0, 3), (0, 4), (1, 2), (3, 4)]
     sub = np.array([[12.0, 20.0], [20.0, 24.0]])
-    near = refine._near_path(refine._corners_near(prob.inflated, prob.contact, sub, 3.0), sub, 3.0)
-    every = refine._near_path(refine.convex_corners(prob.inflated, prob.contact), sub, 3.0)
+    near = visibility._near_path(visibility._corners_near(prob.inflated, prob.contact, sub, 3.0), sub, 3.0)
+    every = visibility._near_path(visibility.convex_corners(prob.inflated, prob.contact), sub, 3.0)
     assert sorted(map(tuple, near.tolist())) == sorted(map(tuple, every.tolist()))
     with pytest.raises(ValueError, match="window"):
         refine_path(prob, xy, window=0.0)

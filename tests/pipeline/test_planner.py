@@ -1,0 +1,130 @@
+"""The Planner and its graph cache: a build on a map base is the same problem, bit for bit, as a
+build from scratch (every node set, both contacts, starts and goals on and off the lattice);
+the base survives a disk round trip and a broken, truncated or foreign file is rebuilt; plan()
+through a Planner equals plan() on its own; bad queries are refused before anything is built.
+"""
+import dataclasses
+import os
+
+import numpy as np
+import pytest
+
+from fuzzy_acs_jax import Planner, plan
+from fuzzy_acs_jax.graph import ProblemError, build_problem
+from fuzzy_acs_jax.graph.base import base_file, load_base, map_base, save_base
+from fuzzy_acs_jax.maps import builtin_map, from_array, maze_map, random_map
+from fuzzy_acs_jax.pipeline import clear_memory_cache
+
+
+def assert_same_problem(a, b):
+    for f in dataclasses.fields(a.graph):
+        x, y = np.asarray(getattr(a.graph, f.name)), np.asarray(getattr(b.graph, f.name))
+        assert x.dtype == y.dtype and x.shape == y.shape and np.array_equal(x, y), f.name
+    assert (a.n_extra, a.joined, a.n_lattice) == (b.n_extra, b.joined, b.n_lattice)
+    np.testing.assert_array_equal(a.distance, b.distance)
+    np.testing.assert_array_equal(a.inflated, b.inflated)
+
+
+def _free(m, xy):
+    """The free pixel nearest to xy (a query point that passes the checks)."""
+    free = np.argwhere(~m.occupied)
+    k = np.argmin(((free[:, ::-1] - np.asarray(xy)) ** 2).sum(1))
+    return int(free[k, 1]), int(free[k, 0])
+
+
+CASES = [
+    ("builtin", builtin_map(), (50, 50), (250, 250), {}),
+    ("builtin connected, off lattice", builtin_map(), (53, 47), (251, 249), dict(nodes="connected")),
+    ("builtin bridged", builtin_map(), (50, 50), (250, 250), dict(nodes="bridged", spacing=6, radius=40)),
+    ("maze connected", maze_map(96, 96, 3, seed=2), (1, 1), (90, 90),
+     dict(spacing=2, radius=8, robot_radius=0, nodes="connected")),
+    ("maze bridged allowed", maze_map(96, 96, 3, seed=2), (1, 1), (91, 91),
+     dict(spacing=3, radius=9, robot_radius=0, nodes="bridged", contact="allowed")),
+    ("random connected", random_map(120, 120, 0.2, seed=4), (8, 8), (112, 112),
+     dict(spacing=4, radius=16, robot_radius=0, nodes="connected")),
+]
+
+
+@pytest.mark.parametrize("name, m, start, goal, kw", CASES, ids=[c[0] for c in CASES])
+def test_a_build_on_a_base_is_the_same_problem(name, m, start, goal, kw):
+    start, goal = _free(m, start), _free(m, goal)
+    base = map_base(m, **{**dict(spacing=10, radius=150.0, robot_radius=10.0), **kw})
+    assert_same_problem(build_problem(m, start, goal, **kw), build_problem(m, start, goal, base=base, **kw))
+
+
+def test_a_bridge_on_the_start_or_a_goal_on_the_lattice_is_built_for_the_query():
+    """The base's bridges are chosen with nothing to avoid: a query whose start is one of them,
+    or whose goal is a lattice point, builds its own, and still equals a build from scratch."""
+    occ = np.ones((11, 41), bool)
+    occ[5, :] = False  # a one-pixel corridor on no lattice row (spacing 4): bridges join the two rooms
+    occ[2:9, 0:3] = False
+    occ[2:9, 38:41] = False
+    m = from_array(occ, resolution_m=1.0)
+    kw = dict(spacing=4, radius=6, robot_radius=0, nodes="connected")
+    base = map_base(m, **kw)
+    assert len(base.bridges) > 0
+    bridge = tuple(base.bridges.tolist()[len(base.bridges) // 2])
+    for start, goal in [((1, 3), (39, 7)), ((1, 3), (40, 4)), (bridge, (39, 7)), ((1, 3), bridge)]:
+        assert_same_problem(build_problem(m, start, goal, **kw), build_problem(m, start, goal, base=base, **kw))
+
+
+def test_a_base_of_other_settings_is_refused():
+    m = builtin_map()
+    base = map_base(m, spacing=10, radius=150, robot_radius=10)
+    with pytest.raises(ProblemError, match="base was built for"):
+        build_problem(m, (50, 50), (250, 250), spacing=8, radius=150, robot_radius=10, base=base)
+
+
+def test_disk_round_trip_and_broken_files_are_rebuilt(tmp_path):
+    m = maze_map(64, 64, 3, seed=1)
+    base = map_base(m, spacing=2, radius=6, robot_radius=0, nodes="connected", digest="x")
+    path = base_file(str(tmp_path), base.key)
+    save_base(path, base)
+    back = load_base(path, base.key)
+    for a, b in zip(base, back):
+        if isinstance(a, np.ndarray):
+            assert a.dtype == b.dtype and np.array_equal(a, b)
+        else:
+            assert a == b
+    assert load_base(path, "another key") is None
+    raw = open(path, "rb").read()
+    for bad in (raw[: len(raw) // 2], b"not a zip", raw[:100] + bytes(200) + raw[300:]):
+        with open(path, "wb") as fh:
+            fh.write(bad)
+        assert load_base(path, base.key) is None
+    assert load_base(str(tmp_path / "absent.npz"), base.key) is None
+    assert not [f for f in os.listdir(tmp_path) if f.startswith(".tmp-")]
+
+
+def test_planner_queries_equal_plan_and_reuse_the_disk_cache(tmp_path):
+    clear_memory_cache()
+    cache = str(tmp_path / "graphs")
+    p = Planner(graph_cache=cache)
+    a = p.plan(seed=3, n_iters=5)
+    assert a.timing["graph_cached"] == 0.0 and len(os.listdir(cache)) == 1
+    b = plan(seed=3, n_iters=5, graph_cache=False)
+    assert a.length == b.length and np.array_equal(a.waypoints, b.waypoints)
+    clear_memory_cache()
+    c = Planner(graph_cache=cache).plan(seed=3, n_iters=5)  # a new process would read the file
+    assert c.timing["graph_cached"] == 1.0 and c.length == a.length
+    d = p.plan((60, 60), (240, 240), seed=1, n_iters=5)
+    assert d.success and d.problem.start_xy == (60, 60)
+
+
+def test_planner_refuses_bad_queries_before_building(monkeypatch):
+    p = Planner(builtin_map(), graph_cache=False)
+    import fuzzy_acs_jax.pipeline.planner as store
+
+    def boom(*a, **k):
+        raise AssertionError("built")
+
+    monkeypatch.setattr(store, "map_base", boom)
+    clear_memory_cache()
+    with pytest.raises(ProblemError, match="outside the map"):
+        p.plan((5000, 5), (250, 250))
+    with pytest.raises(ProblemError, match="inside an obstacle"):
+        p.plan(tuple(int(v) for v in np.argwhere(p.map.occupied)[0][::-1]), (250, 250))
+    with pytest.raises(ValueError, match="cost"):
+        p.plan(cost="nope")
+    with pytest.raises(ValueError, match="graph_cache"):
+        Planner(graph_cache=3)
