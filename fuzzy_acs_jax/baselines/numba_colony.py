@@ -107,9 +107,12 @@ def _edge_slot(nbr, anchor, off_index, full_slot, extra_col, goal, a, b):
         o = off_index[d1 + half, d0 + half]
         if o >= 0:
             slot = full_slot[a, o]
-    col = extra_col[b]
-    if col >= 0:
-        slot = full_slot[a, col]
+    if extra_col[b] >= 0:  # an extra node: found in a's row (no full-layout column)
+        slot = -1
+        for k in range(nbr.shape[1]):
+            if nbr[a, k] == b:
+                slot = k
+                break
     gs = full_slot[a, full_slot.shape[1] - 1]
     if b == goal and gs >= 0:
         slot = gs

@@ -47,7 +47,7 @@ __all__ = ["main"]
 #: progress are set apart, optimal by each command
 PLAN_FLAGS = {"resolution_m": "resolution", "spacing": "spacing", "radius": "radius", "robot_radius": "robot_radius",
               "nodes": "nodes", "cost": "cost", "preset": "preset", "seed": "seed", "n_ants": "ants",
-              "n_iters": "iters", "max_steps": "max_steps"}
+              "n_iters": "iters", "max_steps": "max_steps", "memory_gb": "memory_gb"}
 
 
 def _planning_kwargs(args, progress: _Progress) -> dict:

@@ -6,7 +6,7 @@ import sys
 
 from .. import __version__
 from ..colony import COSTS, PRESETS
-from ..graph import NODE_SETS
+from ..graph import NODE_CHOICES
 from ..pipeline import PLAN_DEFAULTS
 from ..util import help_text
 from .help import (
@@ -128,9 +128,16 @@ def _add_planning_args(p):
     p.add_argument("--goal", nargs=2, type=int, metavar=("X", "Y"),
                    help="goal pixel, x = column, y = row (default on the built-in map: 250 250)")
     p.add_argument("--spacing", type=_positive_int("--spacing"), default=_D["spacing"],
-                   help=f"lattice spacing in px, >= 1 (default {_D['spacing']})")
+                   help="lattice spacing in px, >= 1 (default: 10 on the built-in map; on any other map chosen "
+                        "from it: the robot radius in px, or coarser so the lattice has at most about 60k nodes; "
+                        "the summary line says what was chosen)")
     p.add_argument("--radius", type=_number("--radius"), default=_D["radius"],
-                   help=f"reach radius of one move in px, >= spacing (default {_D['radius']:g})")
+                   help="reach radius of one move in px, >= spacing (default: 150 on the built-in map, else 8 x "
+                        "the spacing)")
+    p.add_argument("--memory-gb", type=_number("--memory-gb"), default=_D["memory_gb"], metavar="G",
+                   help="the most memory the build may need, GB (default half of this machine's): a larger "
+                        "estimate (from the map's size, --spacing and --radius) is refused before anything is "
+                        "built, naming the setting to change")
     p.add_argument("--resolution", type=_resolution, default=None, metavar="M",
                    help="metres per pixel, > 0, for maps that carry none: MovingAI .map and matrix maps (else 1 m "
                         "per cell), plain images (else 0.02 m per pixel); a ROS YAML and the built-in map carry "
@@ -147,8 +154,10 @@ def _add_planning_args(p):
                         "touching ones or run along an edge two share. follow checks the path with the "
                         "convention it was planned with (with --waypoints: the plan file's; 'forbidden' for a "
                         "file that names none)")
-    p.add_argument("--nodes", choices=NODE_SETS, default=_D["nodes"],
-                   help="node set: 'lattice' (default: the free lattice points, start and goal); 'connected': "
+    p.add_argument("--nodes", choices=NODE_CHOICES, default=_D["nodes"],
+                   help="node set: 'auto' (default: 'lattice' on the built-in map, 'connected' on any other, so a "
+                        "path is found wherever the free space joins start and goal); 'lattice': the free lattice "
+                        "points, start and goal; 'connected': "
                         "plus the fewest extra nodes that join the lattice wherever the free space is joined "
                         "(one-cell doors at coarse spacing); 'bridged': plus nodes where the lattice's detours are "
                         "long (shorter paths, more nodes). Extra nodes use the same collision rule")

@@ -8,6 +8,7 @@ import numpy as np
 from .geometry import _feasible_pairs, _padded_free
 from .lattice import (
     _compact,
+    _Full,
     _lattice_moves,
     _moves,
     _Nodes,
@@ -173,7 +174,7 @@ def _join_lattice(nodes: _Nodes, stencil: _Stencil, lattice_ok: np.ndarray, infl
     return list(extra)
 
 
-def _attach_ends(nodes: _Nodes, full_nbr: np.ndarray, full_ok: np.ndarray, labels: np.ndarray, pixels,
+def _attach_ends(nodes: _Nodes, full: _Full, labels: np.ndarray, pixels,
                  free_pad: np.ndarray, pad: int, radius: float, contact: str) -> list[tuple[int, int]]:
     """Extra node pixels that join the start (the goal) to the other nodes of its free-space
     component when it has no move to (from) any of them: a chain along the geodesic to the nearest
@@ -185,12 +186,13 @@ def _attach_ends(nodes: _Nodes, full_nbr: np.ndarray, full_ok: np.ndarray, label
     comp = labels[nodes.xy[:, 1], nodes.xy[:, 0]]
     others = np.ones(n, dtype=bool)
     others[[start, goal]] = False
+    src, tgt = full.edges()
     into_goal = np.zeros(n, dtype=bool)
-    into_goal[np.nonzero(full_ok & (full_nbr == goal))[0]] = True
+    into_goal[src[tgt == goal]] = True  # (an extra node is never the goal)
     extra: dict[tuple[int, int], None] = {}
     avoid = {tuple(nodes.xy[start]), tuple(nodes.xy[goal])}
     direct = bool(into_goal[start])  # a move start -> goal
-    for end, other, has in ((start, goal, (full_ok[start] & (full_nbr[start] != goal)).any()),
+    for end, other, has in ((start, goal, bool(((src == start) & (tgt != goal)).any())),
                             (goal, start, (into_goal & others).any())):
         targets = np.nonzero(others & (comp == comp[end]))[0]
         if has:
@@ -234,14 +236,14 @@ def _connected_moves(nodes: _Nodes, stencil: _Stencil, inflated: np.ndarray, lab
     nodes = _with_extras(nodes, extra, spacing)
     full = _moves(nodes, stencil, inflated, spacing, radius, contact, lattice_ok)
     have = set(extra)
-    more = [p for p in _attach_ends(nodes, *full, labels, pixels, free_pad, pad, radius, contact) if p not in have]
+    more = [p for p in _attach_ends(nodes, full, labels, pixels, free_pad, pad, radius, contact) if p not in have]
     if more:
         extra = extra + more
         nodes = _with_extras(nodes, extra, spacing)
         full = _moves(nodes, stencil, inflated, spacing, radius, contact, lattice_ok)
     if node_set == "bridged":
         have = set(map(tuple, nodes.xy.tolist()))
-        more = [p for p in _spanner(nodes, *full, inflated, pixels(), free_pad, pad, radius, contact) if p not in have]
+        more = [p for p in _spanner(nodes, full, inflated, pixels(), free_pad, pad, radius, contact) if p not in have]
         if more:
             nodes = _with_extras(nodes, extra + more, spacing)
             full = _moves(nodes, stencil, inflated, spacing, radius, contact, lattice_ok)
@@ -253,7 +255,7 @@ def _connected_moves(nodes: _Nodes, stencil: _Stencil, inflated: np.ndarray, lab
 BRIDGE_STRETCH = 1.25
 
 
-def _spanner(nodes: _Nodes, full_nbr: np.ndarray, full_ok: np.ndarray, inflated: np.ndarray, pixels,
+def _spanner(nodes: _Nodes, full: _Full, inflated: np.ndarray, pixels,
              free_pad: np.ndarray, pad: int, radius: float, contact: str,
              stretch: float = BRIDGE_STRETCH) -> list[tuple[int, int]]:
     """``nodes="bridged"``: extra node pixels on the short gaps the move graph goes around.
@@ -285,8 +287,7 @@ def _spanner(nodes: _Nodes, full_nbr: np.ndarray, full_ok: np.ndarray, inflated:
     order = np.lexsort((eb, ea, cost))
     _, keep = np.unique((lo * n + hi)[order], return_index=True)  # the shortest gap of each pair
     order = order[np.sort(keep)]
-    rows, cols = np.nonzero(full_ok)
-    tgt = full_nbr[rows, cols]
+    rows, tgt = full.edges()
     moved = set(zip(np.minimum(rows, tgt).tolist(), np.maximum(rows, tgt).tolist()))
     order = np.array([e for e in order if (int(lo[e]), int(hi[e])) not in moved], dtype=np.int64)
     if len(order) == 0:
@@ -322,7 +323,7 @@ def _host_moves(inflated: np.ndarray, labels: np.ndarray, spacing: int, radius: 
         full = _moves(nodes, stencil, inflated, spacing, radius, contact, None if base is None else base.lattice_ok)
     else:
         full, nodes = _connected_moves(nodes, stencil, inflated, labels, spacing, radius, contact, node_set, base)
-    nbr, valid, full_slot = _compact(*full)
+    nbr, valid, full_slot = _compact(full)
     extra_col = -np.ones(len(nodes.xy), dtype=np.int64)
-    extra_col[len(nodes.xy) - nodes.n_extra:] = len(stencil.offsets) + np.arange(nodes.n_extra)
+    extra_col[len(nodes.xy) - nodes.n_extra:] = np.arange(nodes.n_extra)
     return nodes, stencil, nbr, valid, full_slot, extra_col

@@ -75,8 +75,7 @@ def _pad_host(graph: MoveGraph, shape) -> dict:
                          "(n_nodes, slots, stencil slots, stencil half-width)")
     n, k, n_off, half = shape
     g = graph
-    # stencil slots: new ones go before the last column (the off-lattice goal slot), after the
-    # extra nodes' columns (nodes="connected"), so extra_col stays valid
+    # stencil slots: new ones go before the last column (the off-lattice goal slot)
     full = np.asarray(g.full_slot)
     full = np.concatenate([_pad(full[:, :-1], n, n_off, -1), _pad(full[:, -1:], n, None, -1)], axis=1)
     grow = half - have[3]

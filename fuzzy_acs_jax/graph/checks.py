@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from .. import maps as maps_lib
 from ..util import check_int, check_range, check_type
 from .geometry import check_contact
@@ -27,10 +29,12 @@ def _real(name: str, value, lo=None, hi=None, lo_open=False) -> float:
     return v
 
 
-def check_nodes(value, owner: str = _OWNER, error=ProblemError) -> str:
-    """``value`` if it names a node set (:data:`NODE_SETS`), else ``error`` naming them."""
-    if not isinstance(value, str) or value not in NODE_SETS:
-        raise error(f"{owner} nodes must be one of {', '.join(repr(c) for c in NODE_SETS)}, got {value!r}")
+def check_nodes(value, owner: str = _OWNER, error=ProblemError, auto: bool = False) -> str:
+    """``value`` if it names a node set (:data:`NODE_SETS`; with ``auto``, also ``"auto"``), else
+    ``error`` naming them."""
+    allowed = NODE_SETS + (("auto",) if auto else ())
+    if not isinstance(value, str) or value not in allowed:
+        raise error(f"{owner} nodes must be one of {', '.join(repr(c) for c in allowed)}, got {value!r}")
     return value
 
 
@@ -74,6 +78,21 @@ def _check_point(name, p, m: maps_lib.OccupancyMap) -> tuple[int, int]:
     if m.occupied[y, x]:
         raise ProblemError(f"{name} ({x}, {y}) lies inside an obstacle of map {m.source!r}")
     return x, y
+
+
+def _check_clear_local(name, xy, occupied, robot_radius: float) -> None:
+    """:func:`_check_clear` from the obstacle pixels within the robot radius of the point alone
+    (the same verdict and message; no distance field: a 4000 x 4000 map answers at once)."""
+    x, y = xy
+    r = int(math.floor(robot_radius))
+    h, w = occupied.shape
+    ys, xs = np.nonzero(occupied[max(y - r, 0):y + r + 1, max(x - r, 0):x + r + 1])
+    if len(ys) == 0:
+        return
+    d = float(np.sqrt(((xs + max(x - r, 0) - x) ** 2 + (ys + max(y - r, 0) - y) ** 2).min()).astype(np.float32))
+    if d <= robot_radius:
+        raise ProblemError(f"{name} ({x}, {y}) is within the robot radius {robot_radius:g} px of an "
+                           f"obstacle (its clearance is {d:.2f} px; need > {robot_radius:g})")
 
 
 def _check_clear(name, xy, inflated, dist, robot_radius) -> None:

@@ -133,21 +133,45 @@ def _pad_for(radius: float, spacing: int) -> int:
     return int(math.ceil(radius)) + 2 * spacing + 2
 
 
+class _Full(NamedTuple):
+    """Every node's feasible moves: the stencil slots and the goal slot as a dense table, the
+    moves into extra nodes as a sparse list (an extra node is within reach of a few nodes only)."""
+
+    nbr: np.ndarray      # int64 [n, n_off + 1] target per stencil slot, the goal slot last (-1 = none)
+    ok: np.ndarray       # bool [n, n_off + 1] the slot is a feasible move
+    ext_src: np.ndarray  # int64 [m] source of each feasible move into an extra node, sorted (source, extra)
+    ext_k: np.ndarray    # int64 [m] which extra node (0 .. n_extra - 1; node n - n_extra + k)
+    n_extra: int = 0
+
+    def edges(self):
+        """(source, target) int64 [e] of every feasible move."""
+        rows, cols = np.nonzero(self.ok)
+        e0 = len(self.nbr) - self.n_extra
+        return np.concatenate([rows, self.ext_src]), np.concatenate([self.nbr[rows, cols], e0 + self.ext_k])
+
+
+def _pairs_within(a: np.ndarray, b: np.ndarray, radius: float):
+    """(i, j) int64: every pair of points a[i], b[j] at most ``radius`` (+ 1e-6) apart, by a k-d tree."""
+    if len(a) == 0 or len(b) == 0:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    from scipy.spatial import cKDTree
+
+    near = cKDTree(a).sparse_distance_matrix(cKDTree(b), radius + 1e-6, output_type="coo_matrix")
+    return near.row.astype(np.int64), near.col.astype(np.int64)
+
+
 def _moves(nodes: _Nodes, stencil: _Stencil, inflated: np.ndarray, spacing: int, radius: float,
-           contact: str = "forbidden", lattice_ok: np.ndarray | None = None):
-    """Full-layout feasibility of every node's moves: the stencil slots, one column per extra
-    node, the goal slot last.
+           contact: str = "forbidden", lattice_ok: np.ndarray | None = None) -> _Full:
+    """Feasibility of every node's moves: the stencil slots, the moves into extra nodes, the goal
+    slot.
 
     Lattice sources test their in-reach offsets with one gather per offset; an off-lattice start
     and the extra nodes test their own segments to the lattice points within ``radius`` of
-    themselves; every node within reach of an extra node, or of an off-lattice goal, gets it in
-    that node's column. The goal has no moves and nothing moves back into the start; no move has
-    length 0. ``contact`` is the collision rule's convention (:data:`geometry.CONTACTS`).
-    ``lattice_ok``: :func:`_lattice_moves` when already computed.
-
-    Returns:
-      full_nbr: int64 [n, n_off + n_extra + 1] target node per slot (-1 = none); full_ok: bool
-      [n, n_off + n_extra + 1] the slot is a feasible move.
+    themselves; every node within reach of an extra node, or of an off-lattice goal, gets a move
+    to it when the segment is feasible. The goal has no moves and nothing moves back into the
+    start; no move has length 0. ``contact`` is the collision rule's convention
+    (:data:`geometry.CONTACTS`). ``lattice_ok``: :func:`_lattice_moves` when already computed.
+    Memory: n x (stencil slots + 1), and the moves into extra nodes as a list (never n x n_extra).
     """
     xy, n_lat, start, goal = nodes.xy, nodes.n_lat, nodes.start, nodes.goal
     offsets, in_reach = stencil.offsets, stencil.in_reach
@@ -179,30 +203,28 @@ def _moves(nodes: _Nodes, stencil: _Stencil, inflated: np.ndarray, spacing: int,
         near = near[_feasible_pairs(free_pad, pad, xy[near], d_goal[near], contact)]
         full_ok[near, n_off] = True
         full_nbr[near, n_off] = goal
-    if n_ext:  # the extra columns, before the goal slot: column n_off + k holds extra node e0 + k
-        ext_nbr = np.broadcast_to(np.arange(e0, n, dtype=np.int64), (n, n_ext)).copy()
-        ext_ok = np.zeros((n, n_ext), dtype=bool)
+    src = ext = np.zeros(0, np.int64)
+    if n_ext:  # moves into the extra nodes
         # lattice sources: those in each extra node's own stencil window (the reach is symmetric)
         lat_src = full_nbr[e0:, :n_off]  # [n_ext, n_off]
         kk, cc = np.nonzero(lat_src >= 0)
-        src = np.concatenate([lat_src[kk, cc], np.zeros(0, np.int64)])
-        ext = kk
-        # off-lattice sources (start, goal, extras): all pairs
-        off_src = np.arange(n_lat, n)
-        ss, kk2 = np.meshgrid(off_src, np.arange(n_ext), indexing="ij")
-        src = np.concatenate([src, ss.ravel()])
-        ext = np.concatenate([ext, kk2.ravel()])
+        # off-lattice sources (start, goal, extras): the pairs within reach (a k-d tree; the
+        # exact test below decides, so the set is that of testing every pair)
+        ss, kk2 = _pairs_within(xy[n_lat:], xy[e0:], radius)
+        src = np.concatenate([lat_src[kk, cc], n_lat + ss])
+        ext = np.concatenate([kk, kk2])
         delta = xy[e0 + ext] - xy[src]
         d2 = (delta ** 2).sum(1)
-        keep = (d2 <= r2) & (d2 > 0) & (src != goal) & (src != e0 + ext)
+        keep = (d2 <= r2) & (d2 > 0) & (src != goal) & (src != e0 + ext) & (e0 + ext != start)
         src, ext, delta = src[keep], ext[keep], delta[keep]
-        ext_ok[src, ext] = _feasible_pairs(free_pad, pad, xy[src], delta, contact)
-        full_nbr = np.concatenate([full_nbr[:, :n_off], ext_nbr, full_nbr[:, n_off:]], axis=1)
-        full_ok = np.concatenate([full_ok[:, :n_off], ext_ok, full_ok[:, n_off:]], axis=1)
+        ok = _feasible_pairs(free_pad, pad, xy[src], delta, contact)
+        src, ext = src[ok], ext[ok]
+        order = np.lexsort((ext, src))
+        src, ext = src[order], ext[order]
     full_ok[goal] = False  # the goal is terminal
     full_ok &= full_nbr >= 0
     full_ok &= full_nbr != start  # no move back into the start (it is always visited)
-    return full_nbr, full_ok
+    return _Full(full_nbr, full_ok, src, ext, n_ext)
 
 
 #: K is a multiple of this: the colony's two-level roulette (``ColonyConfig.roulette_block``,
@@ -212,24 +234,37 @@ def _moves(nodes: _Nodes, stencil: _Stencil, inflated: np.ndarray, spacing: int,
 SLOT_ALIGN = 16
 
 
-def _compact(full_nbr: np.ndarray, full_ok: np.ndarray):
-    """The compact move table: each node's feasible slots packed to the front, in stencil order,
-    padded to K = the largest row count rounded up to a multiple of :data:`SLOT_ALIGN`.
+def _compact(full: _Full):
+    """The compact move table: each node's feasible moves packed to the front in the full
+    layout's order (stencil slots, then the extra nodes in order, then the goal slot), padded to K
+    = the largest row count rounded up to a multiple of :data:`SLOT_ALIGN`.
 
     Args:
-      full_nbr, full_ok: [n, n_full] from :func:`_moves`.
+      full: :func:`_moves`.
     Returns:
       nbr: int64 [n, K] target node, -1 = padding; valid: bool [n, K] = nbr >= 0;
-      full_slot: int32 [n, n_full] compact slot of each stencil slot, -1 = infeasible.
+      full_slot: int32 [n, n_off + 1] compact slot of each stencil slot and of the goal slot
+      (last), -1 = infeasible. Moves into extra nodes have no column: :meth:`MoveGraph.edge_slot`
+      finds them in ``nbr``.
     """
-    n, n_full = full_ok.shape
-    k_real = max(int(full_ok.sum(1).max()), 1)
+    n, n_full = full.ok.shape
+    n_off = n_full - 1
+    rows, cols = np.nonzero(full.ok)  # row-major: by row, then column
+    tgt = full.nbr[rows, cols]
+    key = np.where(cols < n_off, cols, n_off + full.n_extra)  # the goal slot after every extra node
+    rows = np.concatenate([rows, full.ext_src])
+    key = np.concatenate([key, n_off + full.ext_k])
+    tgt = np.concatenate([tgt, n - full.n_extra + full.ext_k])
+    stencil_col = np.concatenate([cols, -np.ones(len(full.ext_src), np.int64)])
+    order = np.lexsort((key, rows))
+    rows, tgt, stencil_col = rows[order], tgt[order], stencil_col[order]
+    counts = np.bincount(rows, minlength=n)
+    k_real = max(int(counts.max()) if n else 1, 1)
     k_max = -(-k_real // SLOT_ALIGN) * SLOT_ALIGN
-    order = np.argsort(~full_ok, axis=1, kind="stable")[:, :k_real]  # stencil slot per compact slot
-    valid = np.take_along_axis(full_ok, order, axis=1)
-    nbr = np.where(valid, np.take_along_axis(full_nbr, order, axis=1), -1)
+    slot = np.arange(len(rows)) - np.repeat(np.cumsum(counts) - counts, counts)
+    nbr = -np.ones((n, k_max), dtype=np.int64)
+    nbr[rows, slot] = tgt
     full_slot = -np.ones((n, n_full), dtype=np.int32)
-    rows = np.repeat(np.arange(n)[:, None], k_real, axis=1)
-    full_slot[rows[valid], order[valid]] = np.nonzero(valid)[1]
-    pad = ((0, 0), (0, k_max - k_real))
-    return np.pad(nbr, pad, constant_values=-1), np.pad(valid, pad), full_slot
+    own = stencil_col >= 0
+    full_slot[rows[own], stencil_col[own]] = slot[own]
+    return nbr, nbr >= 0, full_slot

@@ -38,8 +38,7 @@ class ProblemError(ValueError):
 class MoveGraph:
     """Device arrays of one planning problem (a pytree: vmap over problems of equal shapes works).
 
-    n = number of nodes, K = compact slots per node, n_full = stencil slots + extra nodes + 1 (the
-    goal slot), R = stencil half-width in lattice units, n_rays = polar histogram directions.
+    n = number of nodes, K = compact slots per node, n_off = stencil slots, R = stencil half-width in lattice units, n_rays = polar histogram directions.
     """
 
     xy: jax.Array         # f32[n, 2] node coordinates, pixels (x = column, y = row)
@@ -58,10 +57,10 @@ class MoveGraph:
                           #        goal), pixels; unreachable: 10 x the largest finite value + 1
     goal_slot: jax.Array  # i32[n] compact slot whose target is the goal, -1 = none
     anchor: jax.Array     # i32[n, 2] lattice coordinates (i, j) of each node (off the lattice: nearest)
-    full_slot: jax.Array  # i32[n, n_full] compact slot of each full-layout slot, -1 = infeasible: the
-                          #        stencil slots, one column per extra node, the goal slot last
+    full_slot: jax.Array  # i32[n, n_off + 1] compact slot of each stencil slot and (last) of the goal
+                          #        slot, -1 = infeasible (moves into extra nodes: found in nbr)
     off_index: jax.Array  # i32[2R+1, 2R+1] stencil index of lattice offset (di+R, dj+R), -1 = none
-    extra_col: jax.Array  # i32[n] full-layout column of each extra node (nodes="connected"), -1 = none
+    extra_col: jax.Array  # i32[n] index k of each extra node (nodes="connected"), -1 = not extra
     start: jax.Array      # i32[] start node
     goal: jax.Array       # i32[] goal node
     radius: jax.Array     # f32[] reach radius, pixels
@@ -76,11 +75,12 @@ class MoveGraph:
         return self.nbr.shape[1]
 
     def edge_slot(self, a, b):
-        """Compact slot of the move a -> b, or -1 when it is not a feasible move. O(1), traceable.
+        """Compact slot of the move a -> b, or -1 when it is not a feasible move; traceable.
 
-        Lattice targets are found through the stencil (``anchor[b] - anchor[a]``); an extra node
-        through its own column (``extra_col[b]``); an off-lattice goal through the last slot. The
-        answer is checked against ``nbr``.
+        Lattice targets are found through the stencil (``anchor[b] - anchor[a]``, O(1)); an off-lattice
+        goal through the last slot (O(1)); an extra node (``extra_col[b] >= 0``) by a search of
+        ``a``'s row of ``nbr`` (O(K): the table keeps no n x n_extra columns). The answer is
+        checked against ``nbr``.
 
         Args:
           a, b: i32[] node indices (b = -1 gives -1).
@@ -91,8 +91,8 @@ class MoveGraph:
         inside = jnp.all(jnp.abs(d) <= half)
         o = self.off_index[jnp.clip(d[1] + half, 0, 2 * half), jnp.clip(d[0] + half, 0, 2 * half)]
         slot = jnp.where(inside & (o >= 0), self.full_slot[a, jnp.maximum(o, 0)], -1)
-        col = self.extra_col[jnp.maximum(b, 0)]
-        slot = jnp.where(col >= 0, self.full_slot[a, jnp.maximum(col, 0)], slot)
+        hit = self.nbr[a] == b
+        slot = jnp.where(self.extra_col[jnp.maximum(b, 0)] >= 0, jnp.where(hit.any(), jnp.argmax(hit), -1), slot)
         goal_slot = self.full_slot[a, n_off]  # >= 0 only for an off-lattice goal in reach
         slot = jnp.where((b == self.goal) & (goal_slot >= 0), goal_slot, slot)
         ok = (slot >= 0) & (b >= 0) & (self.nbr[a, jnp.maximum(slot, 0)] == b)
@@ -120,6 +120,8 @@ class Problem:
       nodes: the node set (:data:`NODE_SETS`).
       n_extra: number of extra nodes (``nodes="connected"`` / ``"bridged"``), the last ``n_extra``
         node indices.
+      chosen: the lattice settings a :class:`pipeline.Planner` chose from the map (spacing,
+        radius, nodes: those not given), or None.
       joined: the moves lead from the start to the goal, or the free space itself separates them
         (:func:`free_components`); False means the node set misses a passage the map has (try
         ``nodes="connected"``).
@@ -141,6 +143,7 @@ class Problem:
     nodes: str = "lattice"
     n_extra: int = 0
     joined: bool = True
+    chosen: dict | None = None
 
     @property
     def n_nodes(self) -> int:
@@ -167,5 +170,5 @@ class Problem:
             "radius": self.radius, "robot_radius": self.robot_radius, "contact": self.contact,
             "nodes": self.nodes, "n_nodes": self.n_nodes, "n_extra": self.n_extra, "joined": self.joined,
             "n_stencil": int(len(stencil_offsets(self.spacing, self.radius))), "n_slots": self.n_slots,
-            "n_moves": int((nbr >= 0).sum()),
+            "n_moves": int((nbr >= 0).sum()), "chosen": dict(self.chosen or {}),
         }

@@ -10,6 +10,7 @@ Everything is validated before anything compiles; an unreachable goal is a resul
 """
 from __future__ import annotations
 
+import dataclasses
 import functools
 import inspect
 import math
@@ -24,9 +25,19 @@ from .. import colony
 from .. import maps as maps_lib
 from ..colony import COSTS, ColonyConfig, Params, check_problem_fits, check_seed, edge_cost, get_preset, make_solver
 from ..exact import optimal_path, refine_path, turn_optimum
-from ..graph import Problem, ProblemError, build_problem, check_contact, check_nodes, fewest_moves, path_cost
+from ..graph import (
+    Problem,
+    ProblemError,
+    build_problem,
+    check_contact,
+    check_memory,
+    check_nodes,
+    derived_settings,
+    fewest_moves,
+    path_cost,
+)
 from ..graph.base import MapBase, base_key
-from ..graph.checks import _check_point, _check_settings
+from ..graph.checks import _check_clear_local, _check_point, _check_settings
 from ..maps import check_resolution, default_robot_radius, load_plan_map, with_resolution
 from ..util import CacheEvents, check_type, compile_cache, source_digest
 from . import closed_loop as closed_loop_lib
@@ -40,6 +51,9 @@ __all__ = ["Planner", "plan_closed_loop", "plan", "plan_problem", "REFINE_MODES"
 #: ``refine=`` values: off, the exact shortcut only, shortcut then the smooth pass (True = "continuous").
 REFINE_MODES = (False, "shortcut", "continuous", True)
 
+
+#: From this many pixels a planner tells its progress callback the build's estimate first.
+BIG_MAP_PIXELS = 4_000_000
 
 #: Above this many candidate evaluations (iterations x ants x cap x slots) a plan with a progress
 #: callback runs its iterations in chunks and reports after each (about a second of work here).
@@ -184,7 +198,9 @@ class Planner:
 
     Args:
       map: an :class:`maps.OccupancyMap`, a file path, or None for the built-in map.
-      resolution_m, spacing, radius, robot_radius, contact, nodes: as :func:`pipeline.plan`.
+      resolution_m, spacing, radius, robot_radius, contact, nodes, memory_gb: as :func:`pipeline.plan`
+        (spacing, radius and ``nodes="auto"`` are chosen from the map when not given:
+        :func:`graph.derived_settings`; ``chosen`` names what was chosen).
       n_rays, ray_range: the polar rays (:func:`graph.build_problem`).
       graph_cache: where the built base is kept on disk (:func:`graph_cache_dir`): None (default:
         beside the compile cache when that is on), False (never), or a folder.
@@ -195,11 +211,12 @@ class Planner:
     """
 
     def __init__(self, map: maps_lib.OccupancyMap | str | None = None, *, resolution_m: float | None = None,
-                 spacing: int = 10, radius: float = 150.0, robot_radius: float | None = None,
-                 contact: str = "forbidden", nodes: str = "lattice", n_rays: int = 72,
-                 ray_range: float | None = None, graph_cache=None, progress: Callable[[str], None] | None = None):
+                 spacing: int | None = None, radius: float | None = None, robot_radius: float | None = None,
+                 contact: str = "forbidden", nodes: str = "auto", n_rays: int = 72,
+                 ray_range: float | None = None, memory_gb: float | None = None, graph_cache=None,
+                 progress: Callable[[str], None] | None = None):
         check_contact(contact, "Planner", error=ProblemError)
-        check_nodes(nodes, "Planner")
+        check_nodes(nodes, "Planner", auto=True)
         check_resolution(resolution_m, "Planner")
         self.cache_dir = graph_cache_dir(graph_cache)
         m = maps_lib.builtin_map() if map is None else (map if isinstance(map, maps_lib.OccupancyMap)
@@ -208,8 +225,15 @@ class Planner:
         self.builtin = map is None
         if robot_radius is None:
             robot_radius = default_robot_radius(self.map, metric=True if resolution_m is not None else None)
+        spacing, radius, nodes, self.chosen = derived_settings(self.map, robot_radius, spacing, radius, nodes,
+                                                               builtin=self.builtin)
         spacing, radius, robot_radius, n_rays, ray_range = _check_settings(
             self.map, spacing, radius, robot_radius, n_rays, ray_range, contact, nodes)
+        self.estimate = check_memory(self.map, spacing, radius, nodes, memory_gb)  # before anything is built
+        if progress is not None and self.map.occupied.size >= BIG_MAP_PIXELS:
+            e = self.estimate
+            progress(f"map {self.map.width} x {self.map.height} px: about {e['n_nodes']} lattice nodes x "
+                     f"{e['n_slots']} stencil slots, {e['gb']:.1f} GB to build")
         self.settings = dict(spacing=spacing, radius=radius, robot_radius=robot_radius, n_rays=n_rays,
                              ray_range=ray_range, contact=contact, nodes=nodes)
         self.progress = progress
@@ -236,16 +260,20 @@ class Planner:
             _, start, goal = load_plan_map(None, start, goal)
         elif start is None or goal is None:
             raise ValueError("start and goal are required for a map other than the built-in one")
-        return _check_point("start", start, self.map), _check_point("goal", goal, self.map)
+        points = _check_point("start", start, self.map), _check_point("goal", goal, self.map)
+        for name, xy in zip(("start", "goal"), points):
+            _check_clear_local(name, xy, self.map.occupied, self.settings["robot_radius"])
+        return points
 
     def problem(self, start=None, goal=None) -> Problem:
         """The planning problem of one query on the base (:func:`graph.build_problem`)."""
         start, goal = self.check_query(start, goal)
         base = self.build()
         s = self.settings
-        return build_problem(self.map, start, goal, spacing=s["spacing"], radius=s["radius"],
+        prob = build_problem(self.map, start, goal, spacing=s["spacing"], radius=s["radius"],
                              robot_radius=s["robot_radius"], n_rays=s["n_rays"], ray_range=s["ray_range"],
                              contact=s["contact"], nodes=s["nodes"], base=base)
+        return dataclasses.replace(prob, chosen=dict(self.chosen))
 
     def plan(self, start=None, goal=None, **options):
         """Plans one query: :func:`pipeline.plan`'s keywords other than the map's and the lattice's
@@ -266,11 +294,11 @@ def plan(
     goal=None,
     *,
     resolution_m: float | None = None,
-    spacing: int = 10,
-    radius: float = 150.0,
+    spacing: int | None = None,
+    radius: float | None = None,
     robot_radius: float | None = None,
     contact: str = "forbidden",
-    nodes: str = "lattice",
+    nodes: str = "auto",
     cost: str = "length",
     preset: str = "default",
     seed: int = 0,
@@ -281,6 +309,7 @@ def plan(
     progress: Callable[[str], None] | None = None,
     refine=False,
     closed_loop=None,
+    memory_gb: float | None = None,
     graph_cache=None,
     **param_overrides,
 ) -> PlanResult:
@@ -295,7 +324,9 @@ def plan(
         stand-in (1 m per cell for ``.map`` and matrices, 2 cm per pixel for images). A ROS YAML
         and the built-in map carry their own: a different value there is a ValueError, an equal
         one is accepted. See :func:`with_resolution`.
-      spacing, radius: lattice spacing and reach radius, pixels.
+      spacing, radius: lattice spacing and reach radius, pixels; default (None) the built-in map's
+        10 and 150, on any other map derived from it (:func:`graph.derived_settings`: spacing the
+        robot radius, or coarser so the lattice has at most about 60k nodes; radius 8 spacings).
       robot_radius: pixels; default 20 cm in the map's resolution for the built-in map, maps
         with a metric resolution (image, ROS) and any map given ``resolution_m``; 0 for grid
         benchmarks (MovingAI, 0/1 matrices) without ``resolution_m`` (:func:`default_robot_radius`).
@@ -303,7 +334,9 @@ def plan(
         touch a blocked pixel's square) or ``"allowed"`` (the any-angle benchmarks' rule: touching
         blocked squares' edges and corners is allowed, squeezing between two blocked squares is
         not); see :func:`graph.build_problem`.
-      nodes: the node set: ``"lattice"`` (default), ``"connected"`` (extra nodes where the lattice
+      nodes: the node set: ``"auto"`` (default: ``"lattice"`` on the built-in map, ``"connected"``
+        on any other, so that a path is found wherever the free space joins start and goal),
+        ``"lattice"``, ``"connected"`` (extra nodes where the lattice
         misses a narrow passage the free space has, e.g. one-cell doors at coarse spacing) or
         ``"bridged"`` (also where the lattice's detours are long); see :func:`graph.build_problem`.
       cost: the colony's objective: ``"length"`` (default), ``"clearance"`` (each move's length x
@@ -329,6 +362,9 @@ def plan(
         for the robot's time to goal plus a clearance-margin penalty (a collision is never the
         best); the walk is the preset's (``safe``: the clearance cost's). Not with ``cost="turn"``.
         ``closed_loop`` in the result says what the robot did.
+      memory_gb: the most the build may need, GB (default half the machine's memory): past it the
+        plan is refused before anything is built, naming the settings to change
+        (:func:`graph.check_memory`).
       graph_cache: where the map's built graph is kept for the next query or command
         (:func:`planner.graph_cache_dir`): None (default: beside the compile cache when that is
         on, as in the CLI), False (never), or a folder. This process keeps the last few anyway.
@@ -341,13 +377,13 @@ def plan(
       ``total_s`` (seconds).
     """
     check_contact(contact, "plan", error=ProblemError)  # before the map is loaded
-    check_nodes(nodes, "plan")
+    check_nodes(nodes, "plan", auto=True)
     _check_options(cost, refine, closed_loop, param_overrides)
     check_resolution(resolution_m, "plan")
     t0 = time.perf_counter()
     (progress or (lambda text: None))("loading the map")
     planner = Planner(map, resolution_m=resolution_m, spacing=spacing, radius=radius, robot_radius=robot_radius,
-                      contact=contact, nodes=nodes, graph_cache=graph_cache, progress=progress)
+                      contact=contact, nodes=nodes, memory_gb=memory_gb, graph_cache=graph_cache, progress=progress)
     load_s = time.perf_counter() - t0
     res = _plan_on(planner, start, goal, cost=cost, preset=preset, seed=seed, optimal=optimal, n_ants=n_ants,
                    n_iters=n_iters, max_steps=max_steps, progress=progress, refine=refine, closed_loop=closed_loop,

@@ -190,6 +190,10 @@ class PlanResult:
         cached = {"hit": " (cached)", "memory": " (reused)"}.get(t.get("compile_cache"), "")
         timing = f"compile {t.get('compile_s', 0):.2f} s{cached}, run {t.get('run_s', 0) * 1e3:.1f} ms"
         scale = ", at " + scale_text(self.problem.map.resolution_m, self.problem.robot_radius)
+        chosen = self.problem.chosen or {}
+        if chosen:  # the lattice settings a planner derived from the map (not given)
+            scale += ", chosen for this map: " + ", ".join(
+                f"{k} {v!r}" if isinstance(v, str) else f"{k} {v:g} px" for k, v in chosen.items())
         if not self.success:
             return f"no path: {self.reason}{scale} ({timing})"
         if self.refined is None:

@@ -37,7 +37,8 @@ def test_help_explains_itself(capsys):
     for flag in ("--start", "--goal", "--spacing", "--radius", "--robot-radius", "--preset", "--ants", "--iters",
                  "--max-steps", "--seed", "--optimal", "--json", "--plot", "--threshold"):
         assert flag in plan
-    assert "x = column" in plan and "(default 10)" in plan and "image maps only" in plan
+    flat = " ".join(plan.split())  # argparse wraps the help where it likes
+    assert "x = column" in flat and "(default: 10 on the" in flat and "image maps only" in flat
     rc, follow, _ = run(capsys, "follow", "--help")
     assert rc == 0 and "--gif" in follow and "m/s" in follow and "rad/s" in follow
     for text in (top, plan, follow):
