@@ -24,14 +24,14 @@ from ..util.records import write_atomic
 from .bridges import _join_lattice, _pixel_graph, free_components
 from .checks import _check_settings
 from .geometry import _padded_free
-from .lattice import _lattice_moves, _lattice_nodes, _pad_for, _stencil, _stencil_targets
+from .lattice import _lattice_moves, _lattice_nodes, _moves, _pad_for, _stencil, _stencil_targets, _with_extras
 from .terms import _rays, _segment_clearance
 from .types import ProblemError
 
 __all__ = ["MapBase", "map_base", "base_key", "save_base", "load_base", "BASE_FORMAT"]
 
 #: The on-disk layout's version (part of every key: a file of another layout is never read as this one).
-BASE_FORMAT = 1
+BASE_FORMAT = 2
 
 
 class MapBase(NamedTuple):
@@ -51,6 +51,9 @@ class MapBase(NamedTuple):
       bridges: int64 [m, 2] extra node pixels that join the lattice's pieces (none for ``"lattice"``),
         chosen with no start or goal to avoid (a query whose start or goal is one of them, or whose
         goal is a lattice point, builds its own).
+      bridge_ok: bool [m, n_off] the bridge nodes' stencil moves; into_src, into_k: int64 [e] the
+        moves into bridge node ``into_k`` from node ``into_src`` (lattice, then bridges), without a
+        start or goal (:func:`lattice._moves` ``cached``).
     """
 
     key: str
@@ -62,6 +65,9 @@ class MapBase(NamedTuple):
     seg_clear: np.ndarray
     rays: np.ndarray
     bridges: np.ndarray
+    bridge_ok: np.ndarray
+    into_src: np.ndarray
+    into_k: np.ndarray
 
     @property
     def nbytes(self) -> int:
@@ -109,15 +115,21 @@ def map_base(occupancy: maps_lib.OccupancyMap, *, spacing: int = 10, radius: flo
             pixels = _pixel_graph(inflated, contact, diagonal=radius * radius >= 2.0)
             extra = _join_lattice(lat, stencil, ok, inflated, pixels, free_pad, pad, radius, contact, avoid=())
             bridges = np.asarray(extra, np.int64).reshape(-1, 2)
+    ext_ok, into_src, into_k = np.zeros((0, len(stencil.offsets)), bool), np.zeros(0, np.int64), np.zeros(0, np.int64)
+    if len(bridges):  # the bridges' moves, with no start or goal (a query adds its own: lattice._moves)
+        nb = _with_extras(lat._replace(start=-1, goal=-1), bridges, spacing)
+        full = _moves(nb, stencil, inflated, spacing, radius, contact, ok)
+        ext_ok, into_src, into_k = full.ok[lat.n_lat:, :-1], full.ext_src, full.ext_k
     rays = np.asarray(_rays(occupancy.occupied, lat.xy, n_rays, ray_range)) if lat.n_lat else np.zeros((0, n_rays), np.float32)
     return MapBase(key=base_key(occupancy, settings, digest), settings=settings, distance=dist, inflated=inflated,
                    labels=labels, lattice_ok=ok, seg_clear=seg.astype(np.float32), rays=rays.astype(np.float32),
-                   bridges=bridges)
+                   bridges=bridges, bridge_ok=ext_ok, into_src=into_src, into_k=into_k)
 
 
-_ARRAYS = ("distance", "inflated", "lattice_ok", "seg_clear", "rays", "bridges")
+_ARRAYS = ("distance", "inflated", "lattice_ok", "seg_clear", "rays", "bridges", "bridge_ok", "into_src", "into_k")
 _DTYPES = {"distance": np.float32, "inflated": np.bool_, "lattice_ok": np.bool_, "seg_clear": np.float32,
-           "rays": np.float32, "bridges": np.int64, "labels": np.int32}
+           "rays": np.float32, "bridges": np.int64, "labels": np.int32, "bridge_ok": np.bool_, "into_src": np.int64,
+           "into_k": np.int64}
 
 
 def save_base(path: str, base: MapBase) -> None:
@@ -152,11 +164,14 @@ def load_base(path: str, key: str) -> MapBase | None:
     shapes_ok = (arrays["distance"].shape == arrays["inflated"].shape and arrays["distance"].ndim == 2
                  and ok.ndim == 2 and seg.shape == ok.shape and rays.shape == (ok.shape[0], s["n_rays"])
                  and arrays["bridges"].ndim == 2 and arrays["bridges"].shape[1] == 2
+                 and arrays["bridge_ok"].shape[0] == arrays["bridges"].shape[0]
+                 and arrays["into_src"].shape == arrays["into_k"].shape
                  and ("labels" not in arrays or arrays["labels"].shape == arrays["inflated"].shape))
     if not shapes_ok:
         return None
     return MapBase(key=key, settings=s, distance=arrays["distance"], inflated=arrays["inflated"],
-                   labels=arrays.get("labels"), lattice_ok=ok, seg_clear=seg, rays=rays, bridges=arrays["bridges"])
+                   labels=arrays.get("labels"), lattice_ok=ok, seg_clear=seg, rays=rays, bridges=arrays["bridges"],
+                   bridge_ok=arrays["bridge_ok"], into_src=arrays["into_src"], into_k=arrays["into_k"])
 
 
 def base_file(folder: str, key: str) -> str:

@@ -229,12 +229,14 @@ def _connected_moves(nodes: _Nodes, stencil: _Stencil, inflated: np.ndarray, lab
         return lazy["g"]
 
     ends = {tuple(nodes.xy[nodes.start]), tuple(nodes.xy[nodes.goal])}
+    cached = None
     if base is not None and nodes.goal >= nodes.n_lat and not ends & set(map(tuple, base.bridges.tolist())):
         extra = [tuple(p) for p in base.bridges.tolist()]  # what _join_lattice gives this query (base.py)
+        cached = (base.bridge_ok, base.into_src, base.into_k)
     else:
         extra = _join_lattice(nodes, stencil, lattice_ok, inflated, pixels(), free_pad, pad, radius, contact)
     nodes = _with_extras(nodes, extra, spacing)
-    full = _moves(nodes, stencil, inflated, spacing, radius, contact, lattice_ok)
+    full = _moves(nodes, stencil, inflated, spacing, radius, contact, lattice_ok, cached if extra else None)
     have = set(extra)
     more = [p for p in _attach_ends(nodes, full, labels, pixels, free_pad, pad, radius, contact) if p not in have]
     if more:

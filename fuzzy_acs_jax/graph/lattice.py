@@ -161,7 +161,7 @@ def _pairs_within(a: np.ndarray, b: np.ndarray, radius: float):
 
 
 def _moves(nodes: _Nodes, stencil: _Stencil, inflated: np.ndarray, spacing: int, radius: float,
-           contact: str = "forbidden", lattice_ok: np.ndarray | None = None) -> _Full:
+           contact: str = "forbidden", lattice_ok: np.ndarray | None = None, cached=None) -> _Full:
     """Feasibility of every node's moves: the stencil slots, the moves into extra nodes, the goal
     slot.
 
@@ -171,6 +171,9 @@ def _moves(nodes: _Nodes, stencil: _Stencil, inflated: np.ndarray, spacing: int,
     to it when the segment is feasible. The goal has no moves and nothing moves back into the
     start; no move has length 0. ``contact`` is the collision rule's convention
     (:data:`geometry.CONTACTS`). ``lattice_ok``: :func:`_lattice_moves` when already computed.
+    ``cached``: (extras' stencil rows bool [n_extra, n_off], moves into extras (source, k)) of
+    the same lattice and extras without a start or goal (:func:`base.map_base`): then only the
+    start's and goal's moves into extras are tested here. A start or goal index < 0: none.
     Memory: n x (stencil slots + 1), and the moves into extra nodes as a list (never n x n_extra).
     """
     xy, n_lat, start, goal = nodes.xy, nodes.n_lat, nodes.start, nodes.goal
@@ -191,7 +194,9 @@ def _moves(nodes: _Nodes, stencil: _Stencil, inflated: np.ndarray, spacing: int,
         cand = ((delta ** 2).sum(1) <= r2) & (full_nbr[start] >= 0)
         full_ok[start, np.nonzero(cand)[0]] = _feasible_offsets(free_pad, pad, xy[start:start + 1], delta[cand],
                                                                 contact)[0]
-    if n_ext:  # extra sources: likewise, all (extra, offset) pairs in one gather
+    if n_ext and cached is not None:  # the extras' own moves, from the base
+        full_ok[e0:, :n_off] = cached[0]
+    elif n_ext:  # extra sources: likewise, all (extra, offset) pairs in one gather
         delta = (nodes.anchor[e0:, None, :] + offsets[None]) * spacing - xy[e0:, None, :]  # [n_ext, n_off, 2]
         rows, cols = np.nonzero(((delta ** 2).sum(-1) <= r2) & (full_nbr[e0:] >= 0))
         full_ok[e0 + rows, cols] = _feasible_pairs(free_pad, pad, xy[e0 + rows], delta[rows, cols], contact)
@@ -205,25 +210,36 @@ def _moves(nodes: _Nodes, stencil: _Stencil, inflated: np.ndarray, spacing: int,
         full_nbr[near, n_off] = goal
     src = ext = np.zeros(0, np.int64)
     if n_ext:  # moves into the extra nodes
-        # lattice sources: those in each extra node's own stencil window (the reach is symmetric)
-        lat_src = full_nbr[e0:, :n_off]  # [n_ext, n_off]
-        kk, cc = np.nonzero(lat_src >= 0)
-        # off-lattice sources (start, goal, extras): the pairs within reach (a k-d tree; the
-        # exact test below decides, so the set is that of testing every pair)
-        ss, kk2 = _pairs_within(xy[n_lat:], xy[e0:], radius)
-        src = np.concatenate([lat_src[kk, cc], n_lat + ss])
-        ext = np.concatenate([kk, kk2])
+        if cached is None:
+            # lattice sources: those in each extra node's own stencil window (the reach is symmetric)
+            lat_src = full_nbr[e0:, :n_off]  # [n_ext, n_off]
+            kk, cc = np.nonzero(lat_src >= 0)
+            # off-lattice sources (start, goal, extras): the pairs within reach (a k-d tree; the
+            # exact test below decides, so the set is that of testing every pair)
+            ss, kk2 = _pairs_within(xy[n_lat:], xy[e0:], radius)
+            src = np.concatenate([lat_src[kk, cc], n_lat + ss])
+            ext = np.concatenate([kk, kk2])
+        else:  # only the start's and goal's moves into extras are new (the base has the rest)
+            ss, ext = _pairs_within(xy[n_lat:e0], xy[e0:], radius)
+            src = n_lat + ss
         delta = xy[e0 + ext] - xy[src]
         d2 = (delta ** 2).sum(1)
         keep = (d2 <= r2) & (d2 > 0) & (src != goal) & (src != e0 + ext) & (e0 + ext != start)
         src, ext, delta = src[keep], ext[keep], delta[keep]
         ok = _feasible_pairs(free_pad, pad, xy[src], delta, contact)
         src, ext = src[ok], ext[ok]
+        if cached is not None:  # the base's moves into extras, in this node order (extras after start, goal)
+            c_src, c_k = cached[1], cached[2]
+            c_src = np.where(c_src < n_lat, c_src, c_src - n_lat + e0)
+            keep = (c_src != goal) & (e0 + c_k != start)
+            src, ext = np.concatenate([src, c_src[keep]]), np.concatenate([ext, c_k[keep]])
         order = np.lexsort((ext, src))
         src, ext = src[order], ext[order]
-    full_ok[goal] = False  # the goal is terminal
+    if goal >= 0:
+        full_ok[goal] = False  # the goal is terminal
     full_ok &= full_nbr >= 0
-    full_ok &= full_nbr != start  # no move back into the start (it is always visited)
+    if start >= 0:
+        full_ok &= full_nbr != start  # no move back into the start (it is always visited)
     return _Full(full_nbr, full_ok, src, ext, n_ext)
 
 

@@ -128,3 +128,47 @@ def test_planner_refuses_bad_queries_before_building(monkeypatch):
         p.plan(cost="nope")
     with pytest.raises(ValueError, match="graph_cache"):
         Planner(graph_cache=3)
+
+
+def test_derived_settings_and_the_memory_budget():
+    """Off the built-in map the lattice is chosen from the map (and said); the built-in map keeps
+    the thesis's; an estimate over the budget is refused before anything is built, naming the
+    settings; the estimate grows with the lattice."""
+    m = random_map(200, 200, 0.2, seed=1)
+    p = Planner(m, graph_cache=False)
+    s = p.settings
+    assert (s["spacing"], s["radius"], s["nodes"]) == (1, 8.0, "connected")  # 32k free px: spacing 1 fits
+    assert p.chosen == {"spacing": 1, "radius": 8.0, "nodes": "connected"}
+    big = Planner(random_map(600, 600, 0.2, seed=1), graph_cache=False, robot_radius=0)
+    assert big.settings["spacing"] == 3 and big.settings["radius"] == 24.0  # sqrt(288k / 60k) -> 3
+    assert Planner(m, spacing=5, graph_cache=False).settings["radius"] == 40.0  # 8 x the given spacing
+    b = Planner(graph_cache=False)
+    assert (b.settings["spacing"], b.settings["radius"], b.settings["nodes"], b.chosen) == (10, 150.0, "lattice", {})
+    with pytest.raises(ProblemError, match=r"needs about .* GB .* over the memory budget of 0\.0 GB: raise --spacing"):
+        Planner(m, memory_gb=1e-4, graph_cache=False)
+    with pytest.raises(ProblemError, match="memory_gb must be"):
+        Planner(m, memory_gb=-1, graph_cache=False)
+    from fuzzy_acs_jax.graph import estimate
+    assert estimate(m, 1, 8, "connected")["gb"] > estimate(m, 2, 8, "connected")["gb"] > 0
+
+
+def test_local_clearance_check_equals_the_distance_field_one():
+    """The start's clearance checked from the pixels around it gives the same verdict and message
+    as the check on the distance field, at every free pixel of a random map."""
+    from fuzzy_acs_jax import maps
+    from fuzzy_acs_jax.graph.checks import _check_clear, _check_clear_local
+
+    occ = np.random.default_rng(5).random((30, 30)) < 0.15
+    dist = maps.distance_field(occ)
+    for rr in (0.5, 1.0, 1.5, 2.0, 2.9):
+        inflated = maps.inflate(occ, rr, dist)
+        for y, x in np.argwhere(~occ):
+            msgs = []
+            for check in (lambda: _check_clear("start", (x, y), inflated, dist, rr),
+                          lambda: _check_clear_local("start", (x, y), occ, rr)):
+                try:
+                    check()
+                    msgs.append(None)
+                except ProblemError as e:
+                    msgs.append(str(e))
+            assert msgs[0] == msgs[1], (x, y, rr, msgs)
