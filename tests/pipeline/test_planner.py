@@ -160,15 +160,16 @@ def test_local_clearance_check_equals_the_distance_field_one():
 
     occ = np.random.default_rng(5).random((30, 30)) < 0.15
     dist = maps.distance_field(occ)
+
+    def verdict(check, *args):
+        try:
+            check("start", *args)
+        except ProblemError as e:
+            return str(e)
+        return None
+
     for rr in (0.5, 1.0, 1.5, 2.0, 2.9):
         inflated = maps.inflate(occ, rr, dist)
         for y, x in np.argwhere(~occ):
-            msgs = []
-            for check in (lambda: _check_clear("start", (x, y), inflated, dist, rr),
-                          lambda: _check_clear_local("start", (x, y), occ, rr)):
-                try:
-                    check()
-                    msgs.append(None)
-                except ProblemError as e:
-                    msgs.append(str(e))
-            assert msgs[0] == msgs[1], (x, y, rr, msgs)
+            assert (verdict(_check_clear, (x, y), inflated, dist, rr)
+                    == verdict(_check_clear_local, (x, y), occ, rr)), (x, y, rr)
