@@ -135,33 +135,59 @@ def _cost_to_go(nbr, step_len, goal):
     return d
 
 
-#: tables of at most this many slots (n x K) relax on the host: the same f32 adds and mins as
-#: :func:`_cost_to_go`, so the same bits, without tracing and compiling a program for every new
-#: table shape (0.2 s each, in every process; the CLI's start-up)
-HOST_RELAX_SLOTS = 1 << 20
-
-
 def _cost_to_go_host(nbr, step_len, goal: int) -> np.ndarray:
-    """:func:`_cost_to_go` in NumPy f32 (rounds until nothing changes, at most n)."""
-    valid = nbr >= 0
-    idx = np.maximum(nbr, 0)
-    step = np.asarray(step_len, np.float32)
-    d = np.full(len(nbr), np.inf, np.float32)
+    """:func:`_cost_to_go` in NumPy f32 with the same bits: a label-correcting search on the
+    reversed moves (each round only the sources of moves into nodes whose cost fell take
+    ``fl(l + d[target])``), started from the f32 sums along scipy's shortest-path tree.
+
+    The same fixed point as the relaxation, for the reason :func:`_wavefront_host` gives: every
+    label is always some move path's f32 sum taken from the goal, and the search ends with
+    ``d(i) <= fl(l + d(j))`` on every move i -> j, so by induction (``fl(x + c)`` is monotone in x)
+    each label is the minimum over paths. The tree (float64 Dijkstra) only makes the start close:
+    a maze's long move paths then need a few rounds instead of thousands."""
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import dijkstra
+
+    nbr = np.asarray(nbr)
+    n = len(nbr)
+    rows, cols = np.nonzero(nbr >= 0)
+    tgt = nbr[rows, cols]
+    step32 = np.asarray(step_len, np.float32)
+    step = step32[rows, cols]
+    order = np.argsort(tgt, kind="stable")  # the moves grouped by their target: who pulls from whom
+    src, tgt, step = rows[order], tgt[order], step[order]
+    bounds = np.searchsorted(tgt, np.arange(n + 1))
+    d = np.full(n, np.inf, np.float32)
     d[goal] = 0.0
-    for _ in range(len(nbr) + 1):
-        new = np.minimum(d, np.where(valid, step + d[idx], np.float32(np.inf)).min(axis=1))
-        if not (new < d).any():
-            break
-        d = new
+    if len(src):
+        rev = csr_matrix((step.astype(np.float64) + 1e-300, (tgt, src)), shape=(n, n))
+        dist, pred = dijkstra(rev, indices=int(goal), return_predecessors=True)
+        reached = np.nonzero(np.isfinite(dist))[0]
+        reached = reached[np.argsort(dist[reached], kind="stable")][1:]  # the goal first, skipped
+        p = pred[reached]
+        slot = np.argmax(nbr[reached] == p[:, None], axis=1)
+        tree = step32[reached, slot]
+        for v, q, length in zip(reached.tolist(), p.tolist(), tree.tolist()):  # parents come first
+            d[v] = np.float32(length) + d[q]
+    active = np.nonzero(np.isfinite(d))[0]
+    changed = np.zeros(n, dtype=bool)
+    while active.size:
+        lo, hi = bounds[active], bounds[active + 1]
+        counts = hi - lo
+        e = np.repeat(lo - np.cumsum(counts) + counts, counts) + np.arange(int(counts.sum()))
+        s_, v = src[e], step[e] + d[tgt[e]]
+        better = v < d[s_]
+        s_, v = s_[better], v[better]
+        np.minimum.at(d, s_, v)
+        changed[s_] = True  # a mask, not np.unique: cheap rounds
+        active = np.nonzero(changed)[0]
+        changed[active] = False
     return d
 
 
 def _graph_cost_to_go(nbr, step_len, goal_node: int) -> np.ndarray:
     """The move graph's exact cost-to-go (``goal_metric="graph"``), unreachable as goal_geo."""
-    if nbr.size <= HOST_RELAX_SLOTS:
-        d = _cost_to_go_host(np.asarray(nbr), step_len, int(goal_node))
-    else:
-        d = np.asarray(_cost_to_go(jnp.asarray(nbr, jnp.int32), jnp.asarray(step_len, jnp.float32), goal_node))
+    d = _cost_to_go_host(np.asarray(nbr), step_len, int(goal_node))
     finite = np.isfinite(d)
     return np.where(finite, d, 10.0 * (d[finite].max() if finite.any() else 1.0) + 1.0)
 

@@ -70,11 +70,17 @@ def test_batch_wide_early_exit_is_the_full_scan(small_problem):
 
 
 def test_host_cost_to_go_is_the_jax_relaxation_bit_for_bit(thesis_problem, small_problem):
-    """problem.build_problem relaxes small tables in NumPy (no program to compile per shape): the
-    same f32 adds and mins as the jitted relaxation, from the goal and from nodes that reach less."""
-    from fuzzy_acs_jax.graph import distances
+    """build_problem's cost-to-go is a frontier search in NumPy (no program to compile per shape,
+    no round per hop): the f32 bits of the jitted relaxation, from the goal and from nodes that
+    reach less, on the built-in map, a small problem and a maze (long move paths)."""
+    from fuzzy_acs_jax import maps
+    from fuzzy_acs_jax.graph import build, distances
 
-    for prob in (thesis_problem, small_problem):
+    m = maps.maze_map(96, 96, 4, seed=3)
+    free = np.argwhere(~m.occupied)
+    maze = build.build_problem(m, tuple(int(v) for v in free[0][::-1]), tuple(int(v) for v in free[-1][::-1]),
+                               spacing=2, radius=8, robot_radius=0, n_rays=8)
+    for prob in (thesis_problem, small_problem, maze):
         nbr, sl = np.asarray(prob.graph.nbr), np.asarray(prob.graph.step_len)
         for goal in (int(prob.graph.goal), 0, prob.n_nodes // 2):
             want = np.asarray(distances._cost_to_go(jnp.asarray(nbr, jnp.int32), jnp.asarray(sl), goal))
