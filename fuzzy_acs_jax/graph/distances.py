@@ -135,6 +135,10 @@ def _cost_to_go(nbr, step_len, goal):
     return d
 
 
+#: 0.1's bound on the tables relaxed on the host; every table is now (kept for code that reads it).
+HOST_RELAX_SLOTS = 1 << 20
+
+
 def _cost_to_go_host(nbr, step_len, goal: int) -> np.ndarray:
     """:func:`_cost_to_go` in NumPy f32 with the same bits: a label-correcting search on the
     reversed moves (each round only the sources of moves into nodes whose cost fell take

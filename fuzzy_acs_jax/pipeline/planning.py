@@ -28,12 +28,15 @@ from ..exact import optimal_path, refine_path, turn_optimum
 from ..graph import (
     Problem,
     ProblemError,
+    bucket_shape,
     build_problem,
     check_contact,
     check_memory,
     check_nodes,
     derived_settings,
     fewest_moves,
+    graph_shape,
+    pad_graph,
     path_cost,
 )
 from ..graph.base import MapBase, base_key
@@ -61,9 +64,19 @@ CHUNKED_WORK = 5e7
 
 
 def _run_colony(problem: Problem, params: Params, config: ColonyConfig, key, progress, timing: dict):
-    """One colony; in chunks of iterations with a report after each when the run is long."""
-    g = problem.graph
-    work = config.n_iters * config.n_ants * config.max_steps * problem.n_slots
+    """One colony, on the graph padded to its size class (:func:`graph.bucket_shape`, quarter
+    octaves: a map of a similar size reuses the compiled program; padding is inert, tested); in
+    chunks of iterations with a report after each when the run is long. The pheromone comes back
+    at the graph's own shape."""
+    n, k = problem.graph.nbr.shape
+    shape = bucket_shape([graph_shape(problem.graph)], "quarter")
+    out = _run_padded(pad_graph(problem.graph, shape) if shape[:2] != (n, k) else problem.graph,
+                      params, config, key, progress, timing)
+    return out._replace(tau=out.tau[:n, :k])
+
+
+def _run_padded(g, params: Params, config: ColonyConfig, key, progress, timing: dict):
+    work = config.n_iters * config.n_ants * config.max_steps * g.nbr.shape[1]
     if progress is None or work < CHUNKED_WORK or config.n_iters < 10:
         compiled = compile_cache.compiled(("colony", config), make_solver(config), (g, params, key), timing)
         t = time.perf_counter()

@@ -173,3 +173,26 @@ def test_local_clearance_check_equals_the_distance_field_one():
         for y, x in np.argwhere(~occ):
             assert (verdict(_check_clear, (x, y), inflated, dist, rr)
                     == verdict(_check_clear_local, (x, y), occ, rr)), (x, y, rr)
+
+
+def test_a_second_map_of_a_similar_size_compiles_no_colony():
+    """plan() pads the graph to its size class: a new map whose graph lands in the same bucket
+    reuses the compiled colony (counted from the compile cache's own verdict), and the padded
+    run is the unpadded one (the pheromone comes back at the graph's shape)."""
+    from fuzzy_acs_jax.graph import bucket_shape, graph_shape
+
+    kw = dict(spacing=2, radius=6, robot_radius=0, nodes="lattice", n_iters=3, n_ants=4, max_steps=40,
+              graph_cache=False)
+    maps_ = [random_map(40, 40, 0.1, seed=s) for s in (11, 12)]
+    ends = [(_free(m, (1, 1)), _free(m, (38, 38))) for m in maps_]
+    shapes = [bucket_shape([graph_shape(Planner(m, **{k: v for k, v in kw.items() if k in ("spacing", "radius", "robot_radius", "nodes")}, graph_cache=False).problem(*e).graph)], "quarter")
+              for m, e in zip(maps_, ends)]
+    assert shapes[0] == shapes[1]
+    a = plan(maps_[0], *ends[0], **kw)
+    b = plan(maps_[1], *ends[1], **kw)
+    assert b.timing["compile_cache"] == "memory" and b.timing["compile_s"] < a.timing["compile_s"]
+    assert b.colony.tau.shape == b.problem.graph.nbr.shape
+    from fuzzy_acs_jax.colony import run_colony
+    own = run_colony(b.problem, b.params, b.config, seed=b.seed)  # on the unpadded graph
+    assert float(own.best_length) == float(b.colony.best_length)
+    np.testing.assert_array_equal(np.asarray(own.best_nodes), np.asarray(b.colony.best_nodes))
