@@ -38,6 +38,7 @@ from ..graph import (
     graph_shape,
     pad_graph,
     path_cost,
+    round_shape,
 )
 from ..graph.base import MapBase, base_key
 from ..graph.checks import _check_clear_local, _check_point, _check_settings
@@ -362,7 +363,9 @@ def plan(
       seed: integer >= 0.
       optimal: also compute the exact lattice optimum (and the gap).
       n_ants, n_iters, max_steps: override the preset's static settings (max_steps at most the
-        n_nodes - 1 moves a walk without revisits can make).
+        n_nodes - 1 moves a walk without revisits can make). Not given, the preset's cap is rounded
+        up to its size class (quarter octaves: at most 25 % more; 10 stays 10), so that, with the
+        graph padded to its class, a similar query on another map reuses the compiled colony.
       progress: ``f(text)`` told what is being done; a long colony run then reports every tenth
         of its iterations (same results).
       refine: refine the colony's best path after the run (:func:`refine.refine_path`): False
@@ -447,6 +450,9 @@ def _plan_on(planner: Planner, start, goal, *, cost: str = "length", preset: str
     pre = get_preset(preset, prob, cost=cost)
     params = pre.params.replace(**values)
     changes = {k: v for k, v in (("n_ants", n_ants), ("n_iters", n_iters), ("max_steps", max_steps)) if v is not None}
+    if max_steps is None:  # the preset's cap, up to its size class: a similar query reuses the program
+        changes["max_steps"] = min(round_shape(pre.config.max_steps, 8, "quarter")[0],
+                                   max(prob.n_nodes - 1, pre.config.max_steps))
     config = pre.config.replace(**changes)
     t3 = time.perf_counter()
     res = plan_problem(prob, params, config, seed=seed, optimal=optimal, preset=preset, progress=progress,
