@@ -6,8 +6,8 @@ Thesis, docs/thesis.md sections 1.2-1.3 (lattice, reachability) and 1.5 (polar h
 
 Nodes are the free lattice points, then an off-lattice start and goal, then (``nodes=
 "connected"``, :data:`NODE_SETS`) a few off-lattice *extra* nodes where the lattice misses a
-narrow passage. Moves use one static stencil of lattice offsets (never an n x n matrix), plus one
-column per extra node, tested with the collision rule of
+narrow passage. Moves use one static stencil of lattice offsets (never an n x n matrix), plus a
+sparse list of the moves into extra nodes, tested with the collision rule of
 :mod:`geometry` (a move is feasible iff every pixel whose closed square its segment touches is
 inside the map and free in the inflated map; with ``contact="allowed"`` the any-angle benchmarks'
 rule, which lets it touch blocked squares' edges and corners), then packed into the compact table
@@ -69,7 +69,7 @@ def build_problem(
         node of its component is joined to the nearest one the same way. Extra nodes follow the
         start and goal in the node order (``Problem.n_extra``, ``MoveGraph.extra_col``), their
         moves are tested with the same collision rule and reach as every other move, and the move
-        table keeps its layout (one more full-layout column per extra node). At most
+        table keeps its layout (the moves into extra nodes follow the stencil slots). At most
         (pieces - components) bridges plus two: bounded by how the lattice breaks, not by the map.
         Spacing 1 never adds a node (every free pixel is on the lattice). ``"bridged"``: as
         ``"connected"``, then for shorter paths a greedy geodesic spanner over the geodesic Voronoi
