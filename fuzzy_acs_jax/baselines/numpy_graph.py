@@ -20,8 +20,9 @@ distance_field_envelope = _envelope
 
 
 def feasible_pairs_per_move(free_pad: np.ndarray, pad: int, src: np.ndarray, deltas: np.ndarray,
-                    contact: str = "forbidden") -> np.ndarray:
-    """bool [n]: the collision rule for the segments src[i] -> src[i] + deltas[i], one gather.
+                            contact: str = "forbidden") -> np.ndarray:
+    """bool [n]: :func:`graph.geometry._feasible_pairs` as it was, the touched cells listed once
+    per move (the oracle and baseline of experiments/bench_build.py).
 
     Args:
       free_pad, pad: as in :func:`_feasible_offsets`; src, deltas: int [n, 2] pixels, paired;

@@ -105,14 +105,14 @@ def map_base(occupancy: maps_lib.OccupancyMap, *, spacing: int = 10, radius: flo
     free_pad = _padded_free(inflated, pad)
     ok = _lattice_moves(lat, stencil, free_pad, pad, spacing, contact)
     tgt = _stencil_targets(lat, stencil.offsets[stencil.in_reach])
-    seg = _segment_clearance(np.concatenate([lat.xy, np.zeros((1, 2), np.int64)]),
-                             np.concatenate([np.where(ok, tgt, -1), -np.ones((1, ok.shape[1]), np.int64)]),
-                             np.concatenate([ok, np.zeros((1, ok.shape[1]), bool)]), dist, robot_radius)[:-1]
+    seg = _segment_clearance(lat.xy, np.where(ok, tgt, -1), ok, dist, robot_radius)
     labels, bridges = None, np.zeros((0, 2), np.int64)
     if nodes != "lattice":
         labels = free_components(inflated).astype(np.int32)
         if spacing > 1:
-            pixels = _pixel_graph(inflated, contact, diagonal=radius * radius >= 2.0)
+            def pixels():
+                return _pixel_graph(inflated, contact, diagonal=radius * radius >= 2.0)
+
             extra = _join_lattice(lat, stencil, ok, inflated, pixels, free_pad, pad, radius, contact, avoid=())
             bridges = np.asarray(extra, np.int64).reshape(-1, 2)
     ext_ok, into_src, into_k = np.zeros((0, len(stencil.offsets)), bool), np.zeros(0, np.int64), np.zeros(0, np.int64)

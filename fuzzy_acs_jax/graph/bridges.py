@@ -119,7 +119,8 @@ def _join_lattice(nodes: _Nodes, stencil: _Stencil, lattice_ok: np.ndarray, infl
     node - step - nearest node, its geodesic length); a minimum spanning forest of the pieces over
     the shortest bridge of each pair (Kruskal) picks one bridge per join, and :func:`_chain` puts
     nodes along it. Each piece is joined once, so the count is bounded by (pieces - components)
-    x (nodes per bridge). ``avoid``: pixels no bridge node may take if another will do (default
+    x (nodes per bridge). ``pixels()`` gives :func:`_pixel_graph` (called only when there is
+    something to join). ``avoid``: pixels no bridge node may take if another will do (default
     the start's and the goal's)."""
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components, dijkstra
@@ -135,7 +136,7 @@ def _join_lattice(nodes: _Nodes, stencil: _Stencil, lattice_ok: np.ndarray, infl
                                                shape=(n_lat, n_lat)), directed=False)
     if len(np.unique(piece[member])) < 2:
         return []
-    graph, ea, eb, ew = pixels
+    graph, ea, eb, ew = pixels()  # only here: a lattice in one piece per component needs no pixel graph
     w = inflated.shape[1]
     src = np.nonzero(member)[0]
     src_pix = nodes.xy[src, 1] * w + nodes.xy[src, 0]
@@ -234,7 +235,7 @@ def _connected_moves(nodes: _Nodes, stencil: _Stencil, inflated: np.ndarray, lab
         extra = [tuple(p) for p in base.bridges.tolist()]  # what _join_lattice gives this query (base.py)
         cached = (base.bridge_ok, base.into_src, base.into_k)
     else:
-        extra = _join_lattice(nodes, stencil, lattice_ok, inflated, pixels(), free_pad, pad, radius, contact)
+        extra = _join_lattice(nodes, stencil, lattice_ok, inflated, pixels, free_pad, pad, radius, contact)
     nodes = _with_extras(nodes, extra, spacing)
     full = _moves(nodes, stencil, inflated, spacing, radius, contact, lattice_ok, cached if extra else None)
     have = set(extra)

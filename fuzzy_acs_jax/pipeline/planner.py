@@ -56,7 +56,7 @@ def _prune(folder: str, max_bytes: float) -> None:
     """Removes the least recently used ``.npz`` files until the folder holds at most ``max_bytes``."""
     try:
         files = [os.path.join(folder, f) for f in os.listdir(folder) if f.endswith(".npz")]
-        stats = sorted(((os.stat(f).st_atime, os.stat(f).st_size, f) for f in files), reverse=True)
+        stats = sorted((((st := os.stat(f)).st_atime, st.st_size, f) for f in files), reverse=True)
     except OSError:
         return
     total = 0

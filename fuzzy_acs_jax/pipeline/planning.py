@@ -42,7 +42,7 @@ from ..graph import (
 )
 from ..graph.base import MapBase, base_key
 from ..graph.checks import _check_clear_local, _check_point, _check_settings
-from ..maps import check_resolution, default_robot_radius, load_plan_map, with_resolution
+from ..maps import check_resolution, default_robot_radius, with_resolution
 from ..util import CacheEvents, check_type, compile_cache, source_digest
 from . import closed_loop as closed_loop_lib
 from .closed_loop import ClosedLoop, LoopParams
@@ -254,12 +254,10 @@ class Planner:
         self._base: MapBase | None = None
         self.timing: dict = {}
 
-    @property
+    @functools.cached_property
     def key(self) -> str:
         """The base's key: the map's cells, the settings, the package's source digest."""
-        if "_key" not in self.__dict__:
-            self._key = base_key(self.map, self.settings, source_digest())
-        return self._key
+        return base_key(self.map, self.settings, source_digest())
 
     def build(self) -> MapBase:
         """The base: from this process, else the disk cache, else built (and then cached)."""
@@ -270,9 +268,10 @@ class Planner:
     def check_query(self, start, goal) -> tuple[tuple[int, int], tuple[int, int]]:
         """The start and goal as (x, y) ints, on the map and off its obstacles (cheap: nothing is
         built); the defaults are the thesis's on the built-in map. ProblemError otherwise."""
-        if self.builtin:
-            _, start, goal = load_plan_map(None, start, goal)
-        elif start is None or goal is None:
+        if self.builtin:  # the thesis's start and goal by default (the map is loaded already)
+            start = maps_lib.THESIS_START if start is None else start
+            goal = maps_lib.THESIS_GOAL if goal is None else goal
+        if start is None or goal is None:
             raise ValueError("start and goal are required for a map other than the built-in one")
         points = _check_point("start", start, self.map), _check_point("goal", goal, self.map)
         for name, xy in zip(("start", "goal"), points):

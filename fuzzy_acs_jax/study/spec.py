@@ -408,13 +408,16 @@ def resolve(spec: StudySpec, *, progress=None) -> ResolvedStudy:
         m, path, digest, cases = _expand(spec, i, q, err)
         rr = default_robot_radius(m) if q.robot_radius is None else float(
             _number(err, f"{key}.robot_radius", q.robot_radius, 0))
+        try:  # one planner per query: its map's part is built once for all its cases
+            planner = Planner(m, spacing=spacing, radius=radius, robot_radius=rr, contact=q.contact, nodes=q.nodes)
+        except (ProblemError, ValueError) as e:
+            raise err(key, str(e)) from None
         for start, goal, row in cases:
             where = key + (f" (scen row {row})" if row is not None else "")
             if progress:
                 progress(f"building query {len(resolved)}: {os.path.basename(path)} {start} -> {goal}")
             try:
-                prob = Planner(m, spacing=spacing, radius=radius, robot_radius=rr, contact=q.contact,
-                               nodes=q.nodes).problem(start, goal)  # the map's part built once
+                prob = planner.problem(start, goal)
             except (ProblemError, ValueError) as e:
                 raise err(where, str(e)) from None
             pre = get_preset(spec.preset, prob)
