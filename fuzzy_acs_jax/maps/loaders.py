@@ -17,7 +17,7 @@ import numpy as np
 from ..util.records import write_atomic
 from .occupancy import MapError, OccupancyMap, Scenario
 
-__all__ = ["load_map", "load_image", "load_ros_yaml", "load_movingai", "load_scen", "load_matrix", "builtin_map_path", "builtin_map", "save_movingai"]
+__all__ = ["load_map", "load_image", "load_ros_yaml", "load_movingai", "load_scen", "load_matrix", "builtin_map_path", "builtin_map", "save_movingai", "save_ros_yaml"]
 
 
 # ----------------------------------------------------------------------------------------------
@@ -234,6 +234,35 @@ def save_movingai(path, m: OccupancyMap) -> str:
             fh.write(text)
     write_atomic(path, write, suffix=".map")
     return os.fspath(path)
+
+
+def save_ros_yaml(path, m: OccupancyMap) -> str:
+    """Writes ``m`` as a ROS ``map_server`` map: ``path`` (``.yaml``) and its image beside it (the same
+    name, ``.pgm``, binary P5: 0 blocked, 254 free), both atomically; returns the YAML's path.
+    :func:`load_ros_yaml` reads the cells, resolution and origin back unchanged."""
+    path = os.fspath(path)
+    if not path.endswith(".yaml"):
+        raise MapError(f"save_ros_yaml: the path must end in .yaml, got {path!r}")
+    occ = np.asarray(m.occupied, bool)
+    image = path[:-len(".yaml")] + ".pgm"
+    pixels = np.where(occ, 0, 254).astype(np.uint8)
+
+    def write_image(tmp):
+        with open(tmp, "wb") as fh:
+            fh.write(f"P5\n{occ.shape[1]} {occ.shape[0]}\n255\n".encode("ascii"))
+            fh.write(pixels.tobytes())
+
+    ox, oy, oyaw = m.origin
+    text = (f"image: {os.path.basename(image)}\nresolution: {float(m.resolution_m)!r}\n"
+            f"origin: [{float(ox)!r}, {float(oy)!r}, {float(oyaw)!r}]\nnegate: 0\n"
+            "occupied_thresh: 0.65\nfree_thresh: 0.196\n")
+
+    def write_yaml(tmp):
+        with open(tmp, "w", encoding="ascii") as fh:
+            fh.write(text)
+    write_atomic(image, write_image, suffix=".pgm")
+    write_atomic(path, write_yaml, suffix=".yaml")
+    return path
 
 
 def load_map(path, *, threshold: float = 0.5, unknown_blocked: bool = True,
