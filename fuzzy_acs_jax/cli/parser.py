@@ -155,12 +155,14 @@ def _add_planning_args(p):
                         "convention it was planned with (with --waypoints: the plan file's; 'forbidden' for a "
                         "file that names none)")
     p.add_argument("--nodes", choices=NODE_CHOICES, default=_D["nodes"],
-                   help="node set: 'auto' (default: 'lattice' on the built-in map, 'connected' on any other, so a "
-                        "path is found wherever the free space joins start and goal); 'lattice': the free lattice "
-                        "points, start and goal; 'connected': "
-                        "plus the fewest extra nodes that join the lattice wherever the free space is joined "
-                        "(one-cell doors at coarse spacing); 'bridged': plus nodes where the lattice's detours are "
-                        "long (shorter paths, more nodes). Extra nodes use the same collision rule")
+                   help="node set: 'auto' (default: 'lattice' on the built-in map; on any other 'corners' where "
+                        "the obstacles have few corners (rooms, corridors), else 'connected', so a path is found "
+                        "wherever the free space joins start and goal); 'lattice': the free lattice points, start "
+                        "and goal; 'connected': plus the fewest extra nodes that join the lattice wherever the free "
+                        "space is joined (one-cell doors at coarse spacing); 'bridged': plus nodes where the "
+                        "lattice's detours are long (shorter paths, more nodes); 'corners': a coarse lattice plus "
+                        "the obstacles' convex corners, moves tangent there (the ants go corner to corner). Extra "
+                        "nodes use the same collision rule")
     p.add_argument("--cost", choices=COSTS, default=_D["cost"],
                    help="what the colony minimises: 'length' (default, px); 'clearance': each move's length x "
                         "(1 + w_clear x the fuzzy danger membership of its own clearance, d_sc / d_sa), the 'safe' "

@@ -13,8 +13,9 @@ import math
 import numpy as np
 
 from ..graph import EXACT_SCALE, check_contact, segments_feasible
+from ..graph.corners import convex_corner_masks
 
-__all__ = ["convex_corners", "POINT_CLEARANCE", "WINDOW", "VERTEX_PAIRS"]
+__all__ = ["convex_corners", "any_angle_optimum", "AnyAngleOracle", "POINT_CLEARANCE", "WINDOW", "VERTEX_PAIRS", "ORACLE_MAX_PAIRS"]
 
 
 #: With corner candidates, points along the segments are kept only this close (px, beyond the robot
@@ -38,20 +39,12 @@ def convex_corners(inflated: np.ndarray, contact: str = "forbidden") -> np.ndarr
     on the diagonal (inside the free diagonal pixel).
     """
     check_contact(contact, "convex_corners")
-    blocked = np.asarray(inflated, dtype=bool)
-    h, w = blocked.shape
-    pad = np.zeros((h + 2, w + 2), dtype=bool)  # here off the map is free: only real corners count
-    pad[1:-1, 1:-1] = blocked
-    free_in = np.zeros((h + 2, w + 2), dtype=bool)
-    free_in[1:-1, 1:-1] = ~blocked
+    off = 0.5 if contact == "allowed" else 0.5 - 1.0 / EXACT_SCALE  # from the free pixel p that touches it
     out = []
-    ys, xs = np.nonzero(blocked)
-    for sx in (-1, 1):
-        for sy in (-1, 1):
-            ok = (free_in[ys + 1, xs + 1 + sx] & free_in[ys + 1 + sy, xs + 1] & free_in[ys + 1 + sy, xs + 1 + sx])
-            off = 0.5 if contact == "allowed" else 0.5 + 1.0 / EXACT_SCALE
-            out.append(np.stack([xs[ok] + sx * off, ys[ok] + sy * off], axis=1))
-    return np.concatenate(out).astype(np.float64) if out else np.zeros((0, 2))
+    for (sx, sy), mask in convex_corner_masks(inflated).items():  # (graph.corners: the same corners)
+        ys, xs = np.nonzero(mask)
+        out.append(np.stack([xs - sx * off, ys - sy * off], axis=1))
+    return np.concatenate(out).astype(np.float64)
 
 
 def _corners_near(inflated: np.ndarray, contact: str, xy: np.ndarray, near: float) -> np.ndarray:
@@ -245,3 +238,85 @@ def _resample(xy: np.ndarray, ds: float) -> np.ndarray:
         t = np.arange(1, n + 1)[:, None] / n
         out.append(a + t * (b - a))
     return np.concatenate(out)
+
+
+# ----------------------------------------------------------------------------------------------
+# The exact any-angle optimum (an oracle for tests and benchmarks)
+# ----------------------------------------------------------------------------------------------
+#: :func:`any_angle_optimum` refuses maps with more candidate pairs than this (the oracle's work
+#: is quadratic in the convex corners).
+ORACLE_MAX_PAIRS = 40_000_000
+
+
+def any_angle_optimum(inflated: np.ndarray, start, goal, contact: str = "forbidden",
+                      max_pairs: int = ORACLE_MAX_PAIRS) -> float:
+    """The exact any-angle shortest path length from ``start`` to ``goal`` ((x, y), pixel centres
+    or any multiple of 1/EXACT_SCALE px) under the collision rule (:func:`graph.segments_feasible`,
+    ``contact``); inf when the goal cannot be reached. :class:`AnyAngleOracle` of the map, once."""
+    return AnyAngleOracle(inflated, contact, max_pairs).length(start, goal)
+
+
+class AnyAngleOracle:
+    """Exact any-angle shortest paths on one map: Dijkstra (scipy) on the visibility graph of the
+    convex corners (:func:`convex_corners`) and the query's two ends, whose edges are the feasible
+    segments (:func:`graph.segments_feasible`) tangent at their corners (dx dy sx sy <= 0 for a
+    corner towards (sx, sy)). A shortest path bends only at convex corners, tautly (Lozano-Perez
+    and Wesley 1979), so this is the optimum over all polylines (under ``"forbidden"``, up to the
+    corners' 1/EXACT_SCALE px offset off the blocked squares). Checked equal to Anya's lengths on
+    the GPPC AR0500SR queries (``"allowed"``, ends at pixel corners: (x - 1/2, y - 1/2)).
+
+    The corner-to-corner edges are built once (work: the pairs of corners, at most ``max_pairs``,
+    ValueError past it: an oracle for maps of up to a few thousand corners); a query adds its ends'.
+    """
+
+    def __init__(self, inflated: np.ndarray, contact: str = "forbidden", max_pairs: int = ORACLE_MAX_PAIRS):
+        check_contact(contact, "AnyAngleOracle")
+        self.inflated, self.contact = np.asarray(inflated, bool), contact
+        corners, sign = [], []
+        off = 0.5 if contact == "allowed" else 0.5 - 1.0 / EXACT_SCALE
+        for (sx, sy), mask in convex_corner_masks(self.inflated).items():
+            ys, xs = np.nonzero(mask)
+            corners.append(np.stack([xs - sx * off, ys - sy * off], axis=1))
+            sign.append(np.full(len(xs), sx * sy))
+        self.pts, self.sign = np.concatenate(corners), np.concatenate(sign)
+        n = len(self.pts)
+        if n * (n - 1) // 2 > max_pairs:
+            raise ValueError(f"AnyAngleOracle: {n} convex corners give {n * (n - 1) // 2} pairs, over max_pairs={max_pairs}")
+        rows, cols = [np.zeros(0, np.int64)], [np.zeros(0, np.int64)]
+        for lo in range(0, n, 256):  # blocks of sources: memory bounded
+            i, j = _block_pairs(n, lo, min(n, lo + 256))
+            i, j = self._visible(i, j, self.pts[i], self.pts[j], self.sign[i], self.sign[j])
+            rows.append(i), cols.append(j)
+        self.rows, self.cols = np.concatenate(rows), np.concatenate(cols)
+
+    def _visible(self, i, j, p, q, si, sj):
+        d = q - p
+        dd = np.sign(d[:, 0] * d[:, 1])
+        keep = (dd * si <= 0) & (dd * sj <= 0)
+        keep[keep] = segments_feasible(self.inflated, p[keep], q[keep], self.contact) if keep.any() else []
+        return i[keep], j[keep]
+
+    def length(self, start, goal) -> float:
+        """The optimum from ``start`` to ``goal`` ((x, y) px), inf when none."""
+        from scipy.sparse import coo_matrix
+        from scipy.sparse.csgraph import dijkstra
+
+        n = len(self.pts)
+        ends = _snap(np.array([start, goal], dtype=np.float64).reshape(2, 2))
+        pts = np.concatenate([self.pts, ends])
+        rows, cols = [self.rows], [self.cols]
+        for k in (n, n + 1):  # an end to every corner, and the two ends
+            j = np.arange(k)
+            i, j = self._visible(np.full(k, k), j, np.repeat(pts[k:k + 1], k, axis=0), pts[:k], np.zeros(k),
+                                 np.concatenate([self.sign, [0]])[:k])
+            rows.append(i), cols.append(j)
+        r, c = np.concatenate(rows), np.concatenate(cols)
+        g = coo_matrix((np.hypot(*(pts[c] - pts[r]).T), (r, c)), shape=(n + 2, n + 2)).tocsr()
+        return float(dijkstra(g, directed=False, indices=n)[n + 1])
+
+
+def _block_pairs(n: int, lo: int, hi: int):
+    """(i, j) int64: every pair i < j with lo <= i < hi."""
+    i = np.repeat(np.arange(lo, hi), n - 1 - np.arange(lo, hi))
+    j = np.concatenate([np.arange(k + 1, n) for k in range(lo, hi)])
+    return i, j

@@ -4,6 +4,7 @@ from .bridges import free_components
 from .buckets import ROUNDINGS, bucket_shape, graph_shape, pad_graph, round_shape, stack_graphs
 from .build import build_problem
 from .checks import check_nodes
+from .corners import convex_corners
 from .defaults import NODE_CHOICES, check_memory, default_memory_gb, derived_settings, estimate
 from .distances import fewest_moves, hops_from, wavefront
 from .geometry import (
@@ -21,6 +22,7 @@ from .paths import PathCost, abs_turn, check_weights, move_theta, path_cost, pat
 from .types import NODE_SETS, MoveGraph, Problem, ProblemError
 
 __all__ = [
+    "convex_corners",
     "CONTACTS", "EXACT_SCALE", "MoveGraph", "NODE_CHOICES", "NODE_SETS", "PathCost", "Problem", "ProblemError", "ROUNDINGS",
     "abs_turn", "bucket_shape", "build_problem", "check_contact", "check_memory", "check_nodes", "check_weights",
     "default_memory_gb", "derived_settings", "estimate", "fewest_moves",

@@ -21,17 +21,18 @@ import numpy as np
 
 from .. import maps as maps_lib
 from ..util.records import write_atomic
-from .bridges import _join_lattice, _pixel_graph, free_components
+from .bridges import _corner_extras, _join_lattice, _pixel_graph, free_components
 from .checks import _check_settings
+from .corners import corner_margin
 from .geometry import _padded_free
 from .lattice import _lattice_moves, _lattice_nodes, _moves, _pad_for, _stencil, _stencil_targets, _with_extras
-from .terms import _rays, _segment_clearance
+from .terms import _pair_clearance, _rays, _segment_clearance
 from .types import ProblemError
 
 __all__ = ["MapBase", "map_base", "base_key", "save_base", "load_base", "BASE_FORMAT"]
 
 #: The on-disk layout's version (part of every key: a file of another layout is never read as this one).
-BASE_FORMAT = 2
+BASE_FORMAT = 3
 
 
 class MapBase(NamedTuple):
@@ -54,6 +55,11 @@ class MapBase(NamedTuple):
       bridge_ok: bool [m, n_off] the bridge nodes' stencil moves; into_src, into_k: int64 [e] the
         moves into bridge node ``into_k`` from node ``into_src`` (lattice, then bridges), without a
         start or goal (:func:`lattice._moves` ``cached``).
+      bridge_seg: f32 [m, n_off], into_seg: f32 [e] those moves' segment clearances (0 where
+        infeasible); bridge_rays: f32 [m, n_rays] the bridge nodes' polar rays. (``"corners"``: the
+        corners are "bridge" nodes here, first, then the bridges.)
+      taut_sides: int8 [c] ``"corners"``: the first c bridge nodes' corner sides (their moves are
+        tangent there; :func:`lattice._moves` ``taut``), else empty.
     """
 
     key: str
@@ -68,6 +74,10 @@ class MapBase(NamedTuple):
     bridge_ok: np.ndarray
     into_src: np.ndarray
     into_k: np.ndarray
+    bridge_seg: np.ndarray
+    into_seg: np.ndarray
+    bridge_rays: np.ndarray
+    taut_sides: np.ndarray
 
     @property
     def nbytes(self) -> int:
@@ -106,30 +116,53 @@ def map_base(occupancy: maps_lib.OccupancyMap, *, spacing: int = 10, radius: flo
     ok = _lattice_moves(lat, stencil, free_pad, pad, spacing, contact)
     tgt = _stencil_targets(lat, stencil.offsets[stencil.in_reach])
     seg = _segment_clearance(lat.xy, np.where(ok, tgt, -1), ok, dist, robot_radius)
-    labels, bridges = None, np.zeros((0, 2), np.int64)
+    labels, bridges, taut = None, np.zeros((0, 2), np.int64), None
     if nodes != "lattice":
         labels = free_components(inflated).astype(np.int32)
         if spacing > 1:
             def pixels():
                 return _pixel_graph(inflated, contact, diagonal=radius * radius >= 2.0)
 
-            extra = _join_lattice(lat, stencil, ok, inflated, pixels, free_pad, pad, radius, contact, avoid=())
+            if nodes == "corners":
+                extra, taut = _corner_extras(lat._replace(start=-1, goal=-1), stencil, inflated, spacing, radius,
+                                             contact, ok, pixels, free_pad, pad, corner_margin(robot_radius))
+            else:
+                extra = _join_lattice(lat, stencil, ok, inflated, pixels, free_pad, pad, radius, contact, avoid=())
             bridges = np.asarray(extra, np.int64).reshape(-1, 2)
-    ext_ok, into_src, into_k = np.zeros((0, len(stencil.offsets)), bool), np.zeros(0, np.int64), np.zeros(0, np.int64)
+    n_off = len(stencil.offsets)
+    ext_ok, into_src, into_k = np.zeros((0, n_off), bool), np.zeros(0, np.int64), np.zeros(0, np.int64)
+    ext_seg, into_seg = np.zeros((0, n_off), np.float32), np.zeros(0, np.float32)
     if len(bridges):  # the bridges' moves, with no start or goal (a query adds its own: lattice._moves)
         nb = _with_extras(lat._replace(start=-1, goal=-1), bridges, spacing)
-        full = _moves(nb, stencil, inflated, spacing, radius, contact, ok)
+        full = _moves(nb, stencil, inflated, spacing, radius, contact, ok, taut=taut)
         ext_ok, into_src, into_k = full.ok[lat.n_lat:, :-1], full.ext_src, full.ext_k
-    rays = np.asarray(_rays(occupancy.occupied, lat.xy, n_rays, ray_range)) if lat.n_lat else np.zeros((0, n_rays), np.float32)
+        e0 = lat.n_lat
+        rows, cols = np.nonzero(ext_ok)
+        ext_seg = np.zeros(ext_ok.shape, np.float32)
+        ext_seg[rows, cols] = _move_clearance(nb.xy[e0 + rows], full.nbr[e0 + rows, cols], nb.xy, dist, robot_radius)
+        into_seg = _move_clearance(nb.xy[into_src], e0 + into_k, nb.xy, dist, robot_radius)
+    rays = _rays(occupancy.occupied, np.concatenate([lat.xy, bridges]), n_rays, ray_range) if lat.n_lat + len(bridges) \
+        else np.zeros((0, n_rays), np.float32)
+    rays = np.asarray(rays, np.float32)
     return MapBase(key=base_key(occupancy, settings, digest), settings=settings, distance=dist, inflated=inflated,
-                   labels=labels, lattice_ok=ok, seg_clear=seg.astype(np.float32), rays=rays.astype(np.float32),
-                   bridges=bridges, bridge_ok=ext_ok, into_src=into_src, into_k=into_k)
+                   labels=labels, lattice_ok=ok, seg_clear=seg.astype(np.float32), rays=rays[:lat.n_lat],
+                   bridges=bridges, bridge_ok=ext_ok, into_src=into_src, into_k=into_k, bridge_seg=ext_seg,
+                   into_seg=into_seg, bridge_rays=rays[lat.n_lat:],
+                   taut_sides=np.zeros(0, np.int8) if taut is None else np.asarray(taut, np.int8))
 
 
-_ARRAYS = ("distance", "inflated", "lattice_ok", "seg_clear", "rays", "bridges", "bridge_ok", "into_src", "into_k")
+def _move_clearance(src_xy, tgt, xy, dist, robot_radius):
+    """f32 [m]: :func:`terms._segment_clearance` of the moves src_xy -> xy[tgt] (the same numbers)."""
+    vals = _pair_clearance(src_xy, xy[tgt] - src_xy, dist)
+    return np.minimum(vals - robot_radius, 1e6).astype(np.float32)
+
+
+_ARRAYS = ("distance", "inflated", "lattice_ok", "seg_clear", "rays", "bridges", "bridge_ok", "into_src", "into_k",
+           "bridge_seg", "into_seg", "bridge_rays", "taut_sides")
 _DTYPES = {"distance": np.float32, "inflated": np.bool_, "lattice_ok": np.bool_, "seg_clear": np.float32,
            "rays": np.float32, "bridges": np.int64, "labels": np.int32, "bridge_ok": np.bool_, "into_src": np.int64,
-           "into_k": np.int64}
+           "into_k": np.int64, "bridge_seg": np.float32, "into_seg": np.float32, "bridge_rays": np.float32,
+           "taut_sides": np.int8}
 
 
 def save_base(path: str, base: MapBase) -> None:
@@ -165,13 +198,18 @@ def load_base(path: str, key: str) -> MapBase | None:
                  and ok.ndim == 2 and seg.shape == ok.shape and rays.shape == (ok.shape[0], s["n_rays"])
                  and arrays["bridges"].ndim == 2 and arrays["bridges"].shape[1] == 2
                  and arrays["bridge_ok"].shape[0] == arrays["bridges"].shape[0]
-                 and arrays["into_src"].shape == arrays["into_k"].shape
+                 and arrays["into_src"].shape == arrays["into_k"].shape == arrays["into_seg"].shape
+                 and arrays["bridge_seg"].shape == arrays["bridge_ok"].shape
+                 and arrays["bridge_rays"].shape == (arrays["bridges"].shape[0], s["n_rays"])
+                 and arrays["taut_sides"].ndim == 1 and len(arrays["taut_sides"]) <= arrays["bridges"].shape[0]
                  and ("labels" not in arrays or arrays["labels"].shape == arrays["inflated"].shape))
     if not shapes_ok:
         return None
     return MapBase(key=key, settings=s, distance=arrays["distance"], inflated=arrays["inflated"],
                    labels=arrays.get("labels"), lattice_ok=ok, seg_clear=seg, rays=rays, bridges=arrays["bridges"],
-                   bridge_ok=arrays["bridge_ok"], into_src=arrays["into_src"], into_k=arrays["into_k"])
+                   bridge_ok=arrays["bridge_ok"], into_src=arrays["into_src"], into_k=arrays["into_k"],
+                   bridge_seg=arrays["bridge_seg"], into_seg=arrays["into_seg"], bridge_rays=arrays["bridge_rays"],
+                   taut_sides=arrays["taut_sides"])
 
 
 def base_file(folder: str, key: str) -> str:

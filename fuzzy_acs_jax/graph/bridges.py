@@ -5,6 +5,7 @@ import math
 
 import numpy as np
 
+from .corners import _corner_pixels
 from .geometry import _feasible_pairs, _padded_free
 from .lattice import (
     _compact,
@@ -111,35 +112,48 @@ def _join_lattice(nodes: _Nodes, stencil: _Stencil, lattice_ok: np.ndarray, infl
                   pixels, free_pad: np.ndarray, pad: int, radius: float, contact: str,
                   avoid=None) -> list[tuple[int, int]]:
     """Extra node pixels that join the pieces of the lattice's move graph inside every free-space
-    component.
+    component (:func:`_join_pieces` over the lattice moves ``lattice_ok``; the goal, when it is a
+    lattice point, is no way through and not part of the pieces)."""
+    n_lat = nodes.n_lat
+    rows = np.repeat(np.arange(n_lat)[:, None], lattice_ok.shape[1], axis=1)[lattice_ok]
+    tgt = _stencil_targets(nodes._replace(anchor=nodes.anchor[:n_lat]), stencil.offsets[stencil.in_reach])[lattice_ok]
+    member = np.arange(n_lat) != nodes.goal
+    if avoid is None:
+        avoid = {tuple(nodes.xy[nodes.start]), tuple(nodes.xy[nodes.goal])}
+    return _join_pieces(nodes.xy[:n_lat], rows, tgt, member, inflated, pixels, free_pad, pad, radius, contact, avoid)
+
+
+def _join_pieces(xy: np.ndarray, rows: np.ndarray, tgt: np.ndarray, member: np.ndarray, inflated: np.ndarray,
+                 pixels, free_pad: np.ndarray, pad: int, radius: float, contact: str,
+                 avoid=()) -> list[tuple[int, int]]:
+    """Extra node pixels that join the pieces of a move graph inside every free-space component.
+
+    ``xy`` int [n, 2] the nodes, ``rows``, ``tgt`` int [e] its moves (undirected here),
+    ``member`` bool [n] the nodes that make up the pieces (a goal is no way through: it has no
+    moves; :func:`_attach_ends` joins it, and an off-lattice start, like any other end).
 
     Mehlhorn's Steiner-tree construction on the free pixels: one multi-source Dijkstra from all
-    lattice nodes gives each free pixel its nearest lattice node (a geodesic Voronoi partition);
+    member nodes gives each free pixel its nearest one (a geodesic Voronoi partition);
     every pixel step between the regions of two different pieces is a candidate bridge (nearest
     node - step - nearest node, its geodesic length); a minimum spanning forest of the pieces over
     the shortest bridge of each pair (Kruskal) picks one bridge per join, and :func:`_chain` puts
     nodes along it. Each piece is joined once, so the count is bounded by (pieces - components)
     x (nodes per bridge). ``pixels()`` gives :func:`_pixel_graph` (called only when there is
-    something to join). ``avoid``: pixels no bridge node may take if another will do (default
-    the start's and the goal's)."""
+    something to join). ``avoid``: pixels no bridge node may take if another will do (the start's
+    and the goal's; :func:`_join_lattice`'s default)."""
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components, dijkstra
 
-    n_lat = nodes.n_lat
-    rows = np.repeat(np.arange(n_lat)[:, None], lattice_ok.shape[1], axis=1)[lattice_ok]
-    tgt = _stencil_targets(nodes._replace(anchor=nodes.anchor[:n_lat]), stencil.offsets[stencil.in_reach])[lattice_ok]
-    # a goal on the lattice is no way through (it has no moves): it is not part of the pieces, and
-    # _attach_ends joins it like an off-lattice goal
-    member = np.arange(n_lat) != nodes.goal
+    n = len(xy)
     through = member[rows] & member[tgt]
     _, piece = connected_components(coo_matrix((np.ones(int(through.sum())), (rows[through], tgt[through])),
-                                               shape=(n_lat, n_lat)), directed=False)
+                                               shape=(n, n)), directed=False)
     if len(np.unique(piece[member])) < 2:
         return []
     graph, ea, eb, ew = pixels()  # only here: a lattice in one piece per component needs no pixel graph
     w = inflated.shape[1]
     src = np.nonzero(member)[0]
-    src_pix = nodes.xy[src, 1] * w + nodes.xy[src, 0]
+    src_pix = xy[src, 1] * w + xy[src, 0]
     dist, pred, source = dijkstra(graph, indices=src_pix, return_predecessors=True, min_only=True)
     node_of_pix = np.full(inflated.size, -1, dtype=np.int64)
     node_of_pix[src_pix] = src
@@ -159,8 +173,6 @@ def _join_lattice(nodes: _Nodes, stencil: _Stencil, lattice_ok: np.ndarray, infl
             x = parent[x]
         return x
 
-    if avoid is None:
-        avoid = {tuple(nodes.xy[nodes.start]), tuple(nodes.xy[nodes.goal])}
     avoid = set(avoid)
     extra: dict[tuple[int, int], None] = {}
     for e in order:
@@ -212,11 +224,13 @@ def _attach_ends(nodes: _Nodes, full: _Full, labels: np.ndarray, pixels,
 
 
 def _connected_moves(nodes: _Nodes, stencil: _Stencil, inflated: np.ndarray, labels: np.ndarray, spacing: int,
-                     radius: float, contact: str, node_set: str = "connected", base=None):
-    """``nodes="connected"`` / ``"bridged"``: the extra nodes (:func:`_join_lattice`, then :func:`_attach_ends`) and
+                     radius: float, contact: str, node_set: str = "connected", base=None, margin: int = 0):
+    """``nodes="connected"`` / ``"bridged"`` / ``"corners"``: the extra nodes (:func:`_join_lattice` or
+    :func:`_corner_extras`, then :func:`_attach_ends`) and
     the full-layout moves of the augmented node set. Returns ((full_nbr, full_ok), nodes).
     ``base``: a :class:`base.MapBase` whose lattice moves and bridges are used where they are the
-    ones this query would compute (module :mod:`base`)."""
+    ones this query would compute (module :mod:`base`). ``margin``: ``"corners"``' corner margin
+    (:func:`corner_margin`)."""
     pad = _pad_for(radius, spacing)
     free_pad = _padded_free(inflated, pad)
     lattice_ok = base.lattice_ok if base is not None else _lattice_moves(nodes, stencil, free_pad, pad, spacing, contact)
@@ -230,20 +244,24 @@ def _connected_moves(nodes: _Nodes, stencil: _Stencil, inflated: np.ndarray, lab
         return lazy["g"]
 
     ends = {tuple(nodes.xy[nodes.start]), tuple(nodes.xy[nodes.goal])}
-    cached = None
+    cached, taut = None, None
     if base is not None and nodes.goal >= nodes.n_lat and not ends & set(map(tuple, base.bridges.tolist())):
-        extra = [tuple(p) for p in base.bridges.tolist()]  # what _join_lattice gives this query (base.py)
+        extra = [tuple(p) for p in base.bridges.tolist()]  # what this query's join gives (base.py)
         cached = (base.bridge_ok, base.into_src, base.into_k)
+        taut = base.taut_sides if node_set == "corners" else None
+    elif node_set == "corners":
+        extra, taut = _corner_extras(nodes, stencil, inflated, spacing, radius, contact, lattice_ok, pixels, free_pad,
+                                     pad, margin, avoid=ends)
     else:
         extra = _join_lattice(nodes, stencil, lattice_ok, inflated, pixels, free_pad, pad, radius, contact)
     nodes = _with_extras(nodes, extra, spacing)
-    full = _moves(nodes, stencil, inflated, spacing, radius, contact, lattice_ok, cached if extra else None)
+    full = _moves(nodes, stencil, inflated, spacing, radius, contact, lattice_ok, cached if extra else None, taut)
     have = set(extra)
     more = [p for p in _attach_ends(nodes, full, labels, pixels, free_pad, pad, radius, contact) if p not in have]
     if more:
         extra = extra + more
         nodes = _with_extras(nodes, extra, spacing)
-        full = _moves(nodes, stencil, inflated, spacing, radius, contact, lattice_ok)
+        full = _moves(nodes, stencil, inflated, spacing, radius, contact, lattice_ok, taut=taut)
     if node_set == "bridged":
         have = set(map(tuple, nodes.xy.tolist()))
         more = [p for p in _spanner(nodes, full, inflated, pixels(), free_pad, pad, radius, contact) if p not in have]
@@ -251,6 +269,24 @@ def _connected_moves(nodes: _Nodes, stencil: _Stencil, inflated: np.ndarray, lab
             nodes = _with_extras(nodes, extra + more, spacing)
             full = _moves(nodes, stencil, inflated, spacing, radius, contact, lattice_ok)
     return full, nodes
+
+
+def _corner_extras(nodes: _Nodes, stencil: _Stencil, inflated: np.ndarray, spacing: int, radius: float, contact: str,
+                   lattice_ok: np.ndarray, pixels, free_pad: np.ndarray, pad: int, margin: int = 0, avoid=()):
+    """``nodes="corners"``: (extra node pixels, the corners' sides): the corners
+    (:func:`_corner_pixels`, their moves tangent there), then the bridges that join the pieces of
+    the lattice-and-corners move graph (:func:`_join_pieces`; the goal and an off-lattice start are
+    no part of the pieces)."""
+    extra, sides = _corner_pixels(inflated, spacing, margin, avoid)
+    with_corners = _with_extras(nodes, extra, spacing)
+    rows, tgt = _moves(with_corners, stencil, inflated, spacing, radius, contact, lattice_ok, taut=sides).edges()
+    member = np.ones(len(with_corners.xy), bool)
+    member[nodes.n_lat:len(nodes.xy)] = False  # an off-lattice start and goal (``nodes`` has no extras yet)
+    if nodes.goal >= 0:
+        member[nodes.goal] = False
+    bridges = _join_pieces(with_corners.xy, rows, tgt, member, inflated, pixels, free_pad, pad, radius, contact, avoid)
+    have = set(extra)
+    return extra + [p for p in bridges if p not in have], sides
 
 
 #: ``nodes="bridged"``: a gap between two nodes is bridged when the move graph's shortest way
@@ -317,7 +353,7 @@ def _spanner(nodes: _Nodes, full: _Full, inflated: np.ndarray, pixels,
 
 
 def _host_moves(inflated: np.ndarray, labels: np.ndarray, spacing: int, radius: float, contact: str, node_set: str,
-                start_xy, goal_xy, base=None):
+                start_xy, goal_xy, base=None, margin: int = 0):
     """The host part of :func:`build_problem` (checked settings): nodes, stencil and the compact
     move table. Returns (nodes, stencil, nbr, valid, full_slot, extra_col int64 [n])."""
     nodes = _nodes(inflated, spacing, start_xy, goal_xy)
@@ -325,7 +361,7 @@ def _host_moves(inflated: np.ndarray, labels: np.ndarray, spacing: int, radius: 
     if node_set == "lattice":
         full = _moves(nodes, stencil, inflated, spacing, radius, contact, None if base is None else base.lattice_ok)
     else:
-        full, nodes = _connected_moves(nodes, stencil, inflated, labels, spacing, radius, contact, node_set, base)
+        full, nodes = _connected_moves(nodes, stencil, inflated, labels, spacing, radius, contact, node_set, base, margin)
     nbr, valid, full_slot = _compact(full)
     extra_col = -np.ones(len(nodes.xy), dtype=np.int64)
     extra_col[len(nodes.xy) - nodes.n_extra:] = np.arange(nodes.n_extra)

@@ -21,6 +21,7 @@ import numpy as np
 from .. import maps as maps_lib
 from .bridges import _host_moves, free_components
 from .checks import _check_clear, _check_point, _check_settings
+from .corners import corner_margin
 from .distances import _graph_cost_to_go, _reaches, _wavefront_host
 from .terms import _device, _goal_terms, _move_terms, _rays, _segment_clearance
 from .types import MoveGraph, Problem, ProblemError
@@ -76,8 +77,13 @@ def build_problem(
         regions of all nodes: the gap between two nodes whose regions touch gets a bridge when the
         moves so far need more than :data:`BRIDGE_STRETCH` times the geodesic through it (at most
         one per touching pair; several times the nodes of ``"connected"`` where the lattice breaks
-        up, much shorter optima). ``Problem.joined`` says whether the moves lead from the start to
-        the goal wherever the free space does (every node set).
+        up, much shorter optima). ``"corners"``: a coarse lattice plus every pixel at a convex
+        corner of the obstacles (:mod:`corners`, kept :data:`corners.CORNER_MARGIN` x the robot
+        radius off them), each corner's moves only where tangent at it and to the lattice only
+        within :data:`lattice.CORNER_LATTICE_REACH` spacings, then bridges as ``"connected"``'s
+        where that graph misses a passage (an ant walks about as many moves as the path has
+        bends). ``Problem.joined`` says whether the moves lead from the start to the goal wherever
+        the free space does (every node set).
       base: None, or a :class:`base.MapBase` of this map and these settings
         (:func:`base.map_base`): its query-independent parts are used instead of being computed
         again (the same problem, bit for bit); a base of other settings or another map is a
@@ -116,7 +122,7 @@ def build_problem(
     # pixel under both contacts), and every 4-connected step is one of them
     labels = None if node_set == "lattice" else free_components(inflated) if base is None else base.labels
     nodes, stencil, nbr, valid, full_slot, extra_col = _host_moves(inflated, labels, spacing, radius, contact, node_set,
-                                                                   start_xy, goal_xy, base)
+                                                                   start_xy, goal_xy, base, corner_margin(robot_radius))
     step_len, sector, clearance = _move_terms(nodes.xy, nbr, valid, dist, robot_radius, n_rays)
     goal_dist, goal_geo, goal_slot = _goal_terms(nodes.xy, wave, goal_xy, nbr, nodes.goal)
     goal_cost = _graph_cost_to_go(nbr, step_len, nodes.goal)
@@ -146,19 +152,37 @@ def build_problem(
 def _from_base(base, nodes, stencil, nbr, valid, full_slot, dist, robot_radius: float, occupied, n_rays: int,
                ray_range: float):
     """The segment clearances and rays of a build on a base: the lattice moves' and lattice
-    nodes' from the base, the rest (moves of the start, goal and extra nodes, moves into them,
-    their rays) computed here. Returns (seg_clear f64 [n, K], rays f32 [n, n_rays])."""
-    n_lat = nodes.n_lat
+    nodes' from the base, and the base's extra nodes' (their moves, the moves into them, their
+    rays) where this query uses them; the rest (moves of the start, goal and the query's own
+    extra nodes, moves into them, their rays) computed here. Returns (seg_clear f64 [n, K], rays
+    f32 [n, n_rays])."""
+    n_lat, n = nodes.n_lat, len(nodes.xy)
+    e0, m = n - nodes.n_extra, len(base.bridges)
     seg = np.zeros(nbr.shape, np.float64)
     fresh = valid.copy()
     rows, cols = np.nonzero(full_slot[:n_lat, stencil.in_reach] >= 0)  # lattice rows, in-reach stencil slots
     slots = full_slot[rows, stencil.in_reach[cols]]
     seg[rows, slots] = base.seg_clear[rows, cols]
     fresh[rows, slots] = False
+    rays = np.empty((n, n_rays), np.float32)
+    rays[:n_lat] = base.rays
+    todo = np.arange(n) >= n_lat  # the nodes whose rays are cast here
+    if m and nodes.n_extra >= m and np.array_equal(nodes.xy[e0:e0 + m], base.bridges):  # the base's extras
+        rows, cols = np.nonzero(full_slot[e0:e0 + m, :-1] >= 0)
+        slots = full_slot[e0 + rows, cols]
+        seg[e0 + rows, slots] = base.bridge_seg[rows, cols]
+        fresh[e0 + rows, slots] = False
+        src = np.where(base.into_src < n_lat, base.into_src, base.into_src - n_lat + e0)
+        tgt = e0 + base.into_k
+        hit = nbr[src] == tgt[:, None]  # the move's compact slot (absent: into the start, out of the goal)
+        found = hit.any(axis=1)
+        slot = hit.argmax(axis=1)
+        seg[src[found], slot[found]] = base.into_seg[found]
+        fresh[src[found], slot[found]] = False
+        rays[e0:e0 + m] = base.bridge_rays
+        todo[e0:e0 + m] = False
     if fresh.any():
         seg = np.where(fresh, _segment_clearance(nodes.xy, nbr, fresh, dist, robot_radius), seg)
-    rays = np.empty((len(nodes.xy), n_rays), np.float32)
-    rays[:n_lat] = base.rays
-    if len(nodes.xy) > n_lat:  # the few off-lattice nodes (the same rays as cast with all: _rays)
-        rays[n_lat:] = np.asarray(_rays(occupied, nodes.xy[n_lat:], n_rays, ray_range))
+    if todo.any():  # the few off-lattice nodes (the same rays as cast with all: _rays)
+        rays[todo] = np.asarray(_rays(occupied, nodes.xy[todo], n_rays, ray_range))
     return seg, jax.device_put(rays)

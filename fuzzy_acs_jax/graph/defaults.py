@@ -7,8 +7,13 @@ Any other map gets (:func:`derived_settings`):
   radius) and ceil(sqrt(free pixels / :data:`TARGET_NODES`)) (so the lattice has at most about
   that many nodes, whatever the map's size);
 * radius = :data:`RADIUS_SPACINGS` x spacing (a stencil of about 200 moves a node);
-* nodes = ``"connected"``: the lattice plus extra nodes wherever it misses a passage the free
-  space has, so the default command finds a path whenever the free space joins start and goal.
+* nodes = ``"corners"`` where the map's obstacles have few convex corners (at most
+  :data:`CORNER_FRACTION` of its free pixels: rooms, corridors, warehouses, mazes, street maps),
+  with a lattice :data:`CORNER_COARSEN` times coarser (the radius stays): the ants walk from
+  corner to corner, about as many moves as the path has bends; else ``"connected"`` (scattered
+  clutter, where every pixel is a corner): the lattice plus extra nodes wherever it misses a
+  passage. Both add nodes wherever the graph misses a passage the free space has, so the default
+  command finds a path whenever the free space joins start and goal.
 
 :func:`estimate` gives the nodes, slots and memory a build with given settings needs, from the
 map's size and free fraction alone (nothing is built), for the refusal past ``memory_gb``.
@@ -21,10 +26,12 @@ import os
 import numpy as np
 
 from .. import maps as maps_lib
+from .corners import convex_corners
 from .geometry import stencil_offsets
 from .types import NODE_SETS, ProblemError
 
-__all__ = ["NODE_CHOICES", "TARGET_NODES", "RADIUS_SPACINGS", "BUILTIN_SETTINGS", "derived_settings", "estimate",
+__all__ = ["NODE_CHOICES", "TARGET_NODES", "RADIUS_SPACINGS", "CORNER_FRACTION", "CORNER_COARSEN", "BUILTIN_SETTINGS",
+           "derived_settings", "estimate",
            "default_memory_gb", "check_memory"]
 
 #: The node sets a planner takes: :data:`types.NODE_SETS` and ``"auto"`` (chosen from the map).
@@ -35,12 +42,18 @@ TARGET_NODES = 60_000
 RADIUS_SPACINGS = 8
 #: The built-in map's lattice (the thesis's).
 BUILTIN_SETTINGS = {"spacing": 10, "radius": 150.0, "nodes": "lattice"}
+#: ``nodes="auto"`` takes ``"corners"`` when the map's convex obstacle corners are at most this
+#: fraction of its free pixels (measured: office and warehouse floors 0.002-0.003, a maze of 8 px
+#: corridors 0.01, a city map 0.011; 20 % random clutter 0.4, the GPPC AR0500SR 0.08).
+CORNER_FRACTION = 0.02
+#: ``"corners"`` (derived): the lattice is this many times coarser than ``"connected"``'s, with the same radius.
+CORNER_COARSEN = 2
 #: Bytes per (lattice node x stencil offset) of a build: the full layout's targets and flags, the
 #: compact tables, the colony's arrays (measured on random and maze maps, rounded up).
 BYTES_PER_SLOT = 40
 #: Bytes per map pixel: distance field, inflated map, wavefront, EDT scratch; ``"connected"`` and
 #: ``"bridged"`` add the free-space labels and the free pixels' graph.
-BYTES_PER_PIXEL = {"lattice": 40, "connected": 240, "bridged": 240}
+BYTES_PER_PIXEL = {"lattice": 40, "connected": 240, "bridged": 240, "corners": 240}
 
 
 def derived_settings(occupancy: maps_lib.OccupancyMap, robot_radius: float, spacing=None, radius=None,
@@ -54,9 +67,13 @@ def derived_settings(occupancy: maps_lib.OccupancyMap, robot_radius: float, spac
     else:
         free = int(np.count_nonzero(~occupancy.occupied))
         s = max(1, int(round(float(robot_radius))), math.ceil(math.sqrt(max(free, 1) / TARGET_NODES)))
-        given = spacing if isinstance(spacing, (int, np.integer)) and not isinstance(spacing, bool) and spacing >= 1 else s
-        defaults = {"spacing": s, "radius": float(RADIUS_SPACINGS * given),
-                    "nodes": "connected"}
+        node_set = nodes
+        if nodes == "auto":  # the raw map's corners: a cheap proxy (inflating only rounds them)
+            node_set = "corners" if len(convex_corners(occupancy.occupied)) <= CORNER_FRACTION * free else "connected"
+        coarse = CORNER_COARSEN if node_set == "corners" else 1
+        given = spacing if isinstance(spacing, (int, np.integer)) and not isinstance(spacing, bool) and spacing >= 1 \
+            else s * coarse
+        defaults = {"spacing": s * coarse, "radius": float(RADIUS_SPACINGS * given // coarse), "nodes": node_set}
     if spacing is None:
         spacing = chosen["spacing"] = defaults["spacing"]
     if radius is None:
@@ -72,6 +89,8 @@ def estimate(occupancy: maps_lib.OccupancyMap, spacing: int, radius: float, node
     h, w = occupancy.occupied.shape
     free = float(np.count_nonzero(~occupancy.occupied[::spacing, ::spacing]))
     n_off = len(stencil_offsets(spacing, radius + spacing, include_zero=True))
+    if nodes == "corners":  # inflating rounds a corner into a few: about 4 per raw corner
+        free += 4.0 * len(convex_corners(occupancy.occupied))
     gb = (free * n_off * BYTES_PER_SLOT + h * w * BYTES_PER_PIXEL.get(nodes, 240)) / 2 ** 30
     return {"n_nodes": int(free), "n_slots": n_off, "gb": gb}
 

@@ -392,16 +392,37 @@ def _feasible_pairs(free_pad: np.ndarray, pad: int, src: np.ndarray, deltas: np.
     if len(src) == 0:
         return np.zeros(0, dtype=bool)
     # each distinct offset's touched cells once (a move set repeats few offsets many times)
-    uniq, inv = np.unique(np.asarray(deltas, dtype=np.int64).reshape(-1, 2), axis=0, return_inverse=True)
+    deltas = np.asarray(deltas, dtype=np.int64).reshape(-1, 2)
+    lo = deltas.min(0)
+    span = int(deltas[:, 1].max() - lo[1]) + 1
+    code, inv = np.unique((deltas[:, 0] - lo[0]) * span + (deltas[:, 1] - lo[1]), return_inverse=True)
+    uniq = np.stack([code // span + lo[0], code % span + lo[1]], axis=1)  # sorted as unique(axis=0) sorts
     inv = inv.reshape(-1)
     touched = [_touched(int(dx), int(dy), contact) for dx, dy in uniq]
-    cells_u = [c for c, _ in touched]
-    pairs_u = None if contact == "forbidden" else [p for _, p in touched]
-    owner, cells = _ragged_rows(cells_u, inv, 2)
-    pts = cells + src[owner] + pad  # [sum(counts), 2] (x, y) on the padded grid
+    cells = _ragged_table([c for c, _ in touched], 2)
+    pairs = None if contact == "forbidden" else _ragged_table([p for _, p in touched], (2, 2))
+    # in pieces of at most PAIRS_CELLS touched cells: the gather is [cells, 2] int64 (memory
+    # bounded whatever the number and length of the segments; the same result)
+    cum = np.cumsum(cells[1][inv])
+    cuts = np.searchsorted(cum, np.arange(PAIRS_CELLS, cum[-1], PAIRS_CELLS, dtype=np.int64), side="right")
+    bounds = [0, *np.unique(cuts).tolist(), len(src)]
+    src = np.asarray(src, dtype=np.int64)
+    return np.concatenate([_feasible_chunk(free_pad, pad, src[a:b], inv[a:b], cells, pairs)
+                           for a, b in zip(bounds[:-1], bounds[1:]) if b > a])
+
+
+#: :func:`_feasible_pairs` gathers at most about this many touched cells at once.
+PAIRS_CELLS = 1 << 24
+
+
+def _feasible_chunk(free_pad, pad, src, inv, cells, pairs):
+    """:func:`_feasible_pairs` for src [n, 2] whose offsets are ``inv`` [n] into the tables
+    ``cells`` and ``pairs`` (:func:`_ragged_table`; pairs None under ``"forbidden"``)."""
+    owner, pix = _ragged_take(cells, inv)
+    pts = pix + src[owner] + pad  # [sum(counts), 2] (x, y) on the padded grid
     ok = np.bincount(owner[~free_pad[pts[:, 1], pts[:, 0]]], minlength=len(src)) == 0  # no touched cell blocked
-    if pairs_u is not None and sum(len(p) for p in pairs_u):
-        p_owner, sides = _ragged_rows(pairs_u, inv, (2, 2))
+    if pairs is not None and len(pairs[0]):
+        p_owner, sides = _ragged_take(pairs, inv)
         side = sides + (src[p_owner] + pad)[:, None, :]  # [m, 2, 2]
         squeezed = ~free_pad[side[..., 1], side[..., 0]].any(axis=1)  # both corner-only pixels blocked
         ok &= np.bincount(p_owner[squeezed], minlength=len(src)) == 0
@@ -419,11 +440,16 @@ def _touched(dx: int, dy: int, contact: str):
     return out
 
 
-def _ragged_rows(per_unique, inv, row_shape):
-    """(owner int64 [m], rows [m, *row_shape]): the rows of per_unique[inv[i]] for every i, in order."""
+def _ragged_table(per_unique, row_shape):
+    """(flat [sum, *row_shape] int64, counts int64 [u]) of a list of row arrays."""
     row_shape = (row_shape,) if isinstance(row_shape, int) else tuple(row_shape)
     flat = np.concatenate([np.asarray(r, dtype=np.int64).reshape((-1,) + row_shape) for r in per_unique])
-    counts_u = np.array([len(r) for r in per_unique], dtype=np.int64)
+    return flat, np.array([len(r) for r in per_unique], dtype=np.int64)
+
+
+def _ragged_take(table, inv):
+    """(owner int64 [m], rows [m, *row_shape]): the rows of entry inv[i] of a :func:`_ragged_table`, for every i."""
+    flat, counts_u = table
     first = (np.cumsum(counts_u) - counts_u)[inv]
     owner, index = _ragged(first, first + counts_u[inv] - 1)
     return owner, flat[index]

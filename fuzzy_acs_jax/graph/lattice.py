@@ -6,6 +6,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .corners import _taut
 from .geometry import _feasible_offsets, _feasible_pairs, _padded_free, stencil_offsets
 
 
@@ -160,8 +161,13 @@ def _pairs_within(a: np.ndarray, b: np.ndarray, radius: float):
     return near.row.astype(np.int64), near.col.astype(np.int64)
 
 
+#: ``nodes="corners"``: a corner and a lattice point are joined only within this many spacings (the
+#: lattice is for open space; long moves between corners, start and goal carry the path).
+CORNER_LATTICE_REACH = 2
+
+
 def _moves(nodes: _Nodes, stencil: _Stencil, inflated: np.ndarray, spacing: int, radius: float,
-           contact: str = "forbidden", lattice_ok: np.ndarray | None = None, cached=None) -> _Full:
+           contact: str = "forbidden", lattice_ok: np.ndarray | None = None, cached=None, taut=None) -> _Full:
     """Feasibility of every node's moves: the stencil slots, the moves into extra nodes, the goal
     slot.
 
@@ -174,6 +180,12 @@ def _moves(nodes: _Nodes, stencil: _Stencil, inflated: np.ndarray, spacing: int,
     ``cached``: (extras' stencil rows bool [n_extra, n_off], moves into extras (source, k)) of
     the same lattice and extras without a start or goal (:func:`base.map_base`): then only the
     start's and goal's moves into extras are tested here. A start or goal index < 0: none.
+    ``taut``: None, or int8 [m] the corner sides (:func:`corners._corner_sides`) of the first m
+    extra nodes, convex corners (``nodes="corners"``): their moves and the moves into them are
+    kept only where tangent at the corner
+    (:func:`corners._taut`; the goal slot is not pruned), and those between a corner and a
+    lattice point only within :data:`CORNER_LATTICE_REACH` spacings (corners reach each other, the
+    start and the goal within the radius).
     Memory: n x (stencil slots + 1), and the moves into extra nodes as a list (never n x n_extra).
     """
     xy, n_lat, start, goal = nodes.xy, nodes.n_lat, nodes.start, nodes.goal
@@ -186,6 +198,10 @@ def _moves(nodes: _Nodes, stencil: _Stencil, inflated: np.ndarray, spacing: int,
 
     full_nbr = _stencil_targets(nodes, offsets)
     full_ok = np.zeros((n, n_off + 1), dtype=bool)
+    near2 = (CORNER_LATTICE_REACH * spacing) ** 2 + 1e-9
+    sides = np.zeros(n_ext, np.int8)  # of the extras: their corners where they are taut corners
+    n_taut = 0 if taut is None else len(taut)
+    sides[:n_taut] = np.zeros(0, np.int8) if taut is None else taut
     if lattice_ok is None:
         lattice_ok = _lattice_moves(nodes, stencil, free_pad, pad, spacing, contact)
     full_ok[:n_lat, in_reach] = lattice_ok
@@ -199,6 +215,10 @@ def _moves(nodes: _Nodes, stencil: _Stencil, inflated: np.ndarray, spacing: int,
     elif n_ext:  # extra sources: likewise, all (extra, offset) pairs in one gather
         delta = (nodes.anchor[e0:, None, :] + offsets[None]) * spacing - xy[e0:, None, :]  # [n_ext, n_off, 2]
         rows, cols = np.nonzero(((delta ** 2).sum(-1) <= r2) & (full_nbr[e0:] >= 0))
+        if n_taut:  # a corner's moves to the lattice: tangent, and to the lattice points near it only
+            dd = delta[rows, cols]
+            keep = _taut(sides[rows], dd) & ((rows >= n_taut) | ((dd ** 2).sum(1) <= near2))
+            rows, cols = rows[keep], cols[keep]
         full_ok[e0 + rows, cols] = _feasible_pairs(free_pad, pad, xy[e0 + rows], delta[rows, cols], contact)
     full_nbr = np.concatenate([full_nbr, -np.ones((n, 1), dtype=np.int64)], axis=1)
     if goal >= n_lat:  # the goal slot: every node within reach of an off-lattice goal
@@ -225,6 +245,9 @@ def _moves(nodes: _Nodes, stencil: _Stencil, inflated: np.ndarray, spacing: int,
         delta = xy[e0 + ext] - xy[src]
         d2 = (delta ** 2).sum(1)
         keep = (d2 <= r2) & (d2 > 0) & (src != goal) & (src != e0 + ext) & (e0 + ext != start)
+        if n_taut:  # tangent at the target corner and, for an extra source, at the source's
+            keep &= _taut(sides[ext], delta) & _taut(np.where(src >= e0, sides[np.maximum(src - e0, 0)], 0), delta)
+            keep &= (src >= n_lat) | (ext >= n_taut) | (d2 <= near2)  # from the lattice points near it only
         src, ext, delta = src[keep], ext[keep], delta[keep]
         ok = _feasible_pairs(free_pad, pad, xy[src], delta, contact)
         src, ext = src[ok], ext[ok]

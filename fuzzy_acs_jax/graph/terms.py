@@ -6,33 +6,47 @@ import math
 import jax
 import numpy as np
 
-from .geometry import _cast_rays, _padded_free, segment_cells
+from .geometry import PAIRS_CELLS, _cast_rays, _padded_free, _ragged_table, _ragged_take, _touched
 
 
 def _segment_clearance(xy, nbr, valid, dist, robot_radius: float):
     """f64 [n, K]: per move, the smallest ``dist - robot_radius`` over the pixels its segment touches
-    (:func:`geometry.segment_cells`, both ends included; 0 on padding). Moves are grouped by their
-    integer offset, so each offset's cells are listed once."""
-    vec = (xy[np.maximum(nbr, 0)] - xy[:, None, :]).astype(np.int64)  # [n, K, 2]
+    (:func:`geometry.segment_cells`, both ends included; 0 on padding): :func:`_pair_clearance`."""
     out = np.zeros(nbr.shape, np.float64)
     rows, cols = np.nonzero(valid)
-    if rows.size == 0:
-        return out
-    d = vec[rows, cols]
-    w = dist.shape[1]
-    flat = np.ascontiguousarray(dist).ravel()
-    base = xy[:, 1].astype(np.int64) * w + xy[:, 0]
-    half = int(np.abs(d).max())
-    code = (d[:, 0] + half) * (2 * half + 1) + (d[:, 1] + half)        # one integer per offset
-    order = np.argsort(code, kind="stable")
-    uniq, start = np.unique(code[order], return_index=True)
-    for u, lo, hi in zip(uniq, start, np.append(start[1:], len(order))):
-        sel = order[lo:hi]
-        dx, dy = int(u // (2 * half + 1) - half), int(u % (2 * half + 1) - half)
-        cells = segment_cells(dx, dy)                                       # [c, 2] (x, y)
-        # the touched pixels lie in the box of the two end pixels, inside the map: no clipping
-        out[rows[sel], cols[sel]] = flat[base[rows[sel]][:, None] + (cells[:, 1] * w + cells[:, 0])[None, :]].min(axis=1)
+    if rows.size:
+        xy = np.asarray(xy, np.int64)
+        out[rows, cols] = _pair_clearance(xy[rows], xy[nbr[rows, cols]] - xy[rows], dist)
     return np.where(valid, np.minimum(out - robot_radius, 1e6), 0.0)
+
+
+def _pair_clearance(src, deltas, dist) -> np.ndarray:
+    """f64 [m]: the smallest ``dist`` over the pixels each segment src[i] -> src[i] + deltas[i]
+    (int [m, 2] (x, y)) touches (:func:`geometry.segment_cells`, both ends included; they lie in
+    the box of the two end pixels, inside the map). Each distinct offset's cells are listed
+    once, then gathered in pieces of at most :data:`geometry.PAIRS_CELLS` cells."""
+    deltas = np.asarray(deltas, np.int64).reshape(-1, 2)
+    if len(deltas) == 0:
+        return np.zeros(0, np.float64)
+    lo = deltas.min(0)
+    span = int(deltas[:, 1].max() - lo[1]) + 1
+    code, inv = np.unique((deltas[:, 0] - lo[0]) * span + (deltas[:, 1] - lo[1]), return_inverse=True)
+    inv = inv.reshape(-1)
+    w = dist.shape[1]
+    flat_dist = np.ascontiguousarray(dist).ravel()
+    cells = [_touched(int(c // span + lo[0]), int(c % span + lo[1]), "forbidden")[0] for c in code]
+    table = _ragged_table([c[:, 1] * w + c[:, 0] for c in cells], ())
+    base = src[:, 1] * w + src[:, 0]
+    cum = np.cumsum(table[1][inv])
+    cuts = np.searchsorted(cum, np.arange(PAIRS_CELLS, cum[-1], PAIRS_CELLS, dtype=np.int64), side="right")
+    bounds = [0, *np.unique(cuts).tolist(), len(src)]
+    out = np.empty(len(src), np.float64)
+    for a, b in zip(bounds[:-1], bounds[1:]):
+        if b > a:
+            owner, pix = _ragged_take(table, inv[a:b])
+            vals = flat_dist[base[a:b][owner] + pix]
+            out[a:b] = np.minimum.reduceat(vals, np.searchsorted(owner, np.arange(b - a)))
+    return out
 
 
 def _move_terms(xy, nbr, valid, dist, robot_radius: float, n_rays: int):

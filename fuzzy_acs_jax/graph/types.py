@@ -21,7 +21,7 @@ __all__ = ["ProblemError", "MoveGraph", "Problem", "NODE_SETS"]
 #: component of the free space the lattice nodes, the start and the goal are joined (see
 #: :func:`build_problem`). ``"bridged"``: those plus, for shorter paths, extra nodes on the short
 #: gaps the move graph only goes around (a geodesic spanner, :data:`BRIDGE_STRETCH`).
-NODE_SETS = ("lattice", "connected", "bridged")
+NODE_SETS = ("lattice", "connected", "bridged", "corners")
 
 
 class ProblemError(ValueError):

@@ -347,11 +347,13 @@ def plan(
         touch a blocked pixel's square) or ``"allowed"`` (the any-angle benchmarks' rule: touching
         blocked squares' edges and corners is allowed, squeezing between two blocked squares is
         not); see :func:`graph.build_problem`.
-      nodes: the node set: ``"auto"`` (default: ``"lattice"`` on the built-in map, ``"connected"``
-        on any other, so that a path is found wherever the free space joins start and goal),
-        ``"lattice"``, ``"connected"`` (extra nodes where the lattice
-        misses a narrow passage the free space has, e.g. one-cell doors at coarse spacing) or
-        ``"bridged"`` (also where the lattice's detours are long); see :func:`graph.build_problem`.
+      nodes: the node set: ``"auto"`` (default: ``"lattice"`` on the built-in map; on any other
+        ``"corners"`` where the obstacles have few convex corners, else ``"connected"``, so that a
+        path is found wherever the free space joins start and goal; :func:`graph.derived_settings`),
+        ``"lattice"``, ``"connected"`` (extra nodes where the lattice misses a narrow passage the
+        free space has, e.g. one-cell doors at coarse spacing), ``"bridged"`` (also where the
+        lattice's detours are long) or ``"corners"`` (a coarse lattice plus the obstacles' convex
+        corners); see :func:`graph.build_problem`.
       cost: the colony's objective: ``"length"`` (default), ``"clearance"`` (each move's length x
         (1 + w_clear x the danger membership of its clearance); the ``safe`` preset's cost) or ``"turn"`` (length + w_turn x turn +
         w_moves x moves, thesis future work 5.2.1; give ``w_turn=`` / ``w_moves=``; with

@@ -60,8 +60,9 @@ class Query:
       robot_radius: pixels; default as ``fuzzy-acs plan`` (20 cm on metric maps, 0 on grids).
       contact: the collision convention, ``"forbidden"`` (a move may not touch a blocked square)
         or ``"allowed"`` (the any-angle benchmarks' rule); see ``graph.build_problem``.
-      nodes: the node set, ``"lattice"``, ``"connected"`` or ``"bridged"`` (extra nodes where the
-        lattice misses narrow passages; see ``graph.build_problem``).
+      nodes: the node set, ``"lattice"``, ``"connected"``, ``"bridged"`` (extra nodes where the
+        lattice misses narrow passages) or ``"corners"`` (the obstacles' convex corners on a coarse
+        lattice); see ``graph.build_problem``.
       scen: a MovingAI ``.scen`` file; with ``scen_rows`` (0-based rows) or ``scen_buckets``
         (every row of those buckets).
     """

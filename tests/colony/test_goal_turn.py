@@ -132,8 +132,10 @@ def test_plan_through_a_one_pixel_door_needs_the_connected_node_set():
     joined = planning.plan(_door_map(), (4, 20), (20, 20), nodes="connected", **kw)
     assert joined.success and joined.problem.joined and joined.gap_percent >= -1e-6
     auto = planning.plan(_door_map(), (4, 20), (20, 20), **kw)  # the default on a map of one's own
-    assert auto.problem.nodes == "connected" and auto.problem.chosen == {"nodes": "connected"}
-    assert auto.length == joined.length
+    # two rooms and a door: few corners, so the corner node set, its corners at the door's jambs
+    assert auto.problem.nodes == "corners" and auto.problem.chosen == {"nodes": "corners"}
+    assert auto.success and auto.problem.joined and auto.gap_percent >= -1e-6
+    assert auto.optimal_length <= joined.optimal_length * (1 + 1e-6)
     wp = np.asarray(joined.waypoints)
     (a, b), = [(p, q) for p, q in zip(wp[:-1], wp[1:]) if (p[0] - 12) * (q[0] - 12) <= 0]  # one wall crossing
     y = a[1] + (b[1] - a[1]) * (12 - a[0]) / (b[0] - a[0]) if b[0] != a[0] else a[1]

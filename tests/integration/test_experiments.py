@@ -52,7 +52,7 @@ def check_page(folder, name) -> str:
     ("thesis_ch4", ["--small"], "| best of 8 runs (Table 4-2)"),
     ("bench_cli.py", ["--small"], "plan warm: median"),
     ("bench_build.py", ["--small"], "| feasible pairs (2000 moves) | 48^2 |"),
-    ("bench_scale.py", ["--small"], "| random 20 % 48^2 | .map | 0 | plan --refine |"),
+    ("bench_scale.py", ["--small"], "| ROS | 4 | plan --refine |"),
 ])
 def test_planner_scripts_run_small(name, args, last, capsys, tmp_path):
     out = run_script(name, args + ["--results", str(tmp_path)], capsys)

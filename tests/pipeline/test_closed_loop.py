@@ -75,6 +75,7 @@ def test_best_path_is_driven_cleanly_and_follow_reproduces_it(room_problem):
     # planned and followed by the same robot through navigate(): the same program (cached), the same
     # path, and the drive afterwards reproduces the one inside the colony
     nav = navigate(room_problem.map, room_problem.start_xy, room_problem.goal_xy, spacing=3, radius=12,
+                   nodes=room_problem.nodes,
                    robot=loop.robot, pursuit=loop.pursuit, preset="safe", seed=3, n_ants=6, n_iters=8,
                    closed_loop=True)
     np.testing.assert_array_equal(nav.plan.waypoints, res.waypoints)
@@ -88,7 +89,7 @@ def test_best_path_is_driven_cleanly_and_follow_reproduces_it(room_problem):
     assert res.cost >= res.length - 1e-3  # the path's own (clearance) cost, never below its length
     # the same run through plan(): the same program, the same path
     again = plan(room_problem.map, room_problem.start_xy, room_problem.goal_xy, spacing=3, radius=12,
-                 robot_radius=room_problem.robot_radius, preset="safe", seed=3, n_ants=6, n_iters=8,
+                 nodes=room_problem.nodes, robot_radius=room_problem.robot_radius, preset="safe", seed=3, n_ants=6, n_iters=8,
                  closed_loop=closed_loop.ClosedLoop(loop))
     np.testing.assert_array_equal(again.waypoints, res.waypoints)
     assert again.timing["compile_s"] < 1.0 and again.closed_loop["robot_cost"] == cl["robot_cost"]

@@ -12,7 +12,7 @@ import pytest
 from fuzzy_acs_jax import Planner, plan
 from fuzzy_acs_jax.graph import ProblemError, build_problem
 from fuzzy_acs_jax.graph.base import base_file, load_base, map_base, save_base
-from fuzzy_acs_jax.maps import builtin_map, from_array, maze_map, random_map
+from fuzzy_acs_jax.maps import builtin_map, from_array, maze_map, office_map, random_map
 from fuzzy_acs_jax.pipeline import clear_memory_cache
 
 
@@ -25,9 +25,11 @@ def assert_same_problem(a, b):
     np.testing.assert_array_equal(a.inflated, b.inflated)
 
 
-def _free(m, xy):
-    """The free pixel nearest to xy (a query point that passes the checks)."""
-    free = np.argwhere(~m.occupied)
+def _free(m, xy, robot_radius=0.0):
+    """The pixel nearest to xy that is clear of the robot (a query point that passes the checks)."""
+    from fuzzy_acs_jax.maps import inflate
+
+    free = np.argwhere(~inflate(m.occupied, robot_radius))
     k = np.argmin(((free[:, ::-1] - np.asarray(xy)) ** 2).sum(1))
     return int(free[k, 1]), int(free[k, 0])
 
@@ -42,12 +44,17 @@ CASES = [
      dict(spacing=3, radius=9, robot_radius=0, nodes="bridged", contact="allowed")),
     ("random connected", random_map(120, 120, 0.2, seed=4), (8, 8), (112, 112),
      dict(spacing=4, radius=16, robot_radius=0, nodes="connected")),
+    ("office corners", office_map(160, 200, seed=3, resolution_m=0.1), (6, 6), (190, 150),
+     dict(spacing=6, radius=24, robot_radius=2, nodes="corners")),
+    ("maze corners allowed, goal on a corner", maze_map(96, 96, 5, seed=1), (1, 1), (90, 90),
+     dict(spacing=4, radius=16, robot_radius=0, nodes="corners", contact="allowed")),
 ]
 
 
 @pytest.mark.parametrize("name, m, start, goal, kw", CASES, ids=[c[0] for c in CASES])
 def test_a_build_on_a_base_is_the_same_problem(name, m, start, goal, kw):
-    start, goal = _free(m, start), _free(m, goal)
+    rr = kw.get("robot_radius", 10.0)
+    start, goal = _free(m, start, rr), _free(m, goal, rr)
     base = map_base(m, **{**dict(spacing=10, radius=150.0, robot_radius=10.0), **kw})
     assert_same_problem(build_problem(m, start, goal, **kw), build_problem(m, start, goal, base=base, **kw))
 
