@@ -12,10 +12,14 @@ nodes and slots, the command's own timings (build = the query's build, of which 
 map's part; compile; colony; refine), the whole command's wall time from the process's start and
 its peak RSS (the step timings are the warm run's), success, and the length over references: the 8-connected optimum without corner
 cutting (the MovingAI rule; scipy's Dijkstra on the free pixels, timed here as the A* baseline
-on the same query) and, where the shared maps give it, the exact any-angle optimum (Anya).
+on the same query) and the exact any-angle optimum: Anya's where the shared maps give it, else
+:class:`exact.visibility.AnyAngleOracle` (a visibility graph over the convex corners, checked
+equal to Anya's lengths; "-" where the map has too many corners for it).
 
 Generated maps (seeded): random 20 % single-cell obstacles and a maze (MovingAI ``.map``, robot
-radius 0, contact forbidden). Shared maps: AR0500SR (``.map``, contact allowed: the GPPC rule,
+radius 0, contact forbidden), and an office floor (``maps.office_map``: 5 cm per pixel, 6 m rooms,
+80 cm doors, furniture; a ROS map with the CLI's default 20 cm robot radius, a 40 cm robot), its
+query between the free pixels nearest two opposite map corners. Shared maps: AR0500SR (``.map``, contact allowed: the GPPC rule,
 Anya's optimum from ``joined_AR0500SR.csv``; Anya's ends are pixel corners, the planner's pixel
 centres, so that ratio is the exact one within about 1.5 px over the path's length) and the AWS
 small warehouse (ROS map, 2 cm, ``navigate`` with its 20 cm robot).
@@ -74,6 +78,41 @@ def _free_near(m, xy):
     return int(free[k, 1]), int(free[k, 0])
 
 
+def _rooms(m) -> int:
+    """Rooms of an office map: free regions once the doors are closed (a dilation by a door's half width)."""
+    from scipy import ndimage
+
+    return int(ndimage.label(~ndimage.binary_dilation(m.occupied, iterations=int(0.4 / m.resolution_m) + 1))[1])
+
+
+def _far_pair(m, rr):
+    """(start, goal): free pixels (after inflating by rr) nearest two opposite corners of the map."""
+    from scipy import ndimage
+
+    free = ~maps.inflate(m.occupied, rr)
+    labels, _ = ndimage.label(free)
+    big = labels == np.argmax(np.bincount(labels.ravel())[1:]) + 1
+    pts = np.argwhere(big)
+    h, w = m.occupied.shape
+    ends = []
+    for xy in ((0, 0), (w - 1, h - 1)):
+        k = int(np.argmin(((pts[:, ::-1] - np.asarray(xy)) ** 2).sum(1)))
+        ends.append((int(pts[k, 1]), int(pts[k, 0])))
+    return ends[0], ends[1]
+
+
+def any_angle(blocked, start, goal, contact):
+    """(length, seconds) of the exact any-angle optimum (exact.visibility.AnyAngleOracle), or
+    (None, s) where the map has too many corners for the oracle."""
+    from fuzzy_acs_jax.exact.visibility import AnyAngleOracle
+
+    t = time.perf_counter()
+    try:
+        return AnyAngleOracle(blocked, contact, max_pairs=10_000_000).length(start, goal), time.perf_counter() - t
+    except ValueError:
+        return None, time.perf_counter() - t
+
+
 def cases(args, folder):
     """(name, format, map path, start, goal, robot radius px, command, flags, any-angle optimum)."""
     out = []
@@ -88,6 +127,13 @@ def cases(args, folder):
         path = maps.save_movingai(os.path.join(folder, f"maze-{n}-s{args.seed}.map"), m)
         out.append((f"maze {n}^2 (8 px corridors)", ".map", path, _free_near(m, (2, 2)), _free_near(m, (n - 3, n - 3)),
                     0.0, "plan", flags, None))
+    for n in args.office_sizes:
+        m = maps.office_map(n, n, seed=args.seed)  # 5 cm per pixel, 80 cm doors, 6 m rooms, furniture
+        path = maps.save_ros_yaml(os.path.join(folder, f"office-{n}-s{args.seed}.yaml"), m)
+        rr = maps.default_robot_radius(m)  # the CLI's default robot: 20 cm (a 40 cm robot), in px
+        far = _far_pair(m, rr)
+        out.append((f"office {n}^2 at 5 cm ({_rooms(m)} rooms, 80 cm doors)", "ROS", path, *far, rr, "plan", flags,
+                    None))
     if args.shared and os.path.isdir(SHARED):
         ar = os.path.join(SHARED, "anyangle", "AR0500SR.map")
         with open(os.path.join(SHARED, "anyangle", "joined_AR0500SR.csv")) as fh:
@@ -132,6 +178,8 @@ def measure(case, folder, i):
     m = maps.load_map(path)
     blocked = maps.inflate(m.occupied, rr)
     octile, astar_s = octile_optimum(blocked, start, goal)
+    if anya is None:
+        anya, _ = any_angle(blocked, start, goal, "allowed" if "allowed" in flags else "forbidden")
     length = plan["length"] if plan["success"] else math.inf
     return dict(name=name, fmt=fmt, rr=rr, flags=" ".join(flags) or "(defaults)", command=command,
                 nodes=prob["n_nodes"], slots=prob["n_slots"], build=t.get("build_s", 0.0), graph=t.get("graph_s", 0.0),
@@ -158,13 +206,14 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--sizes", type=int, nargs="+", default=[512, 1024], help="random 20 %% maps, px a side")
     ap.add_argument("--maze-sizes", type=int, nargs="*", default=[512], help="maze maps, px a side")
+    ap.add_argument("--office-sizes", type=int, nargs="*", default=[2048], help="office floors at 5 cm (ROS maps), px a side")
     ap.add_argument("--no-shared", dest="shared", action="store_false", help="leave out the shared maps")
     ap.add_argument("--seed", type=int, default=7, help="the generated maps' seed (not one tuned on)")
     ap.add_argument("--small", action="store_true", help="tiny settings (the test)")
     _results.add_args(ap)
     args = ap.parse_args(argv)
     if args.small:
-        args.sizes, args.maze_sizes, args.shared = [48], [], False
+        args.sizes, args.maze_sizes, args.office_sizes, args.shared = [], [], [160], False
     rows = []
     with tempfile.TemporaryDirectory() as folder:
         for i, case in enumerate(cases(args, folder)):

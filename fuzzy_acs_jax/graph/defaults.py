@@ -8,7 +8,7 @@ Any other map gets (:func:`derived_settings`):
   that many nodes, whatever the map's size);
 * radius = :data:`RADIUS_SPACINGS` x spacing (a stencil of about 200 moves a node);
 * nodes = ``"corners"`` where the map's obstacles have few convex corners (at most
-  :data:`CORNER_FRACTION` of its free pixels: rooms, corridors, warehouses, mazes, street maps),
+  :data:`CORNER_FRACTION` of its free pixels: office floors, warehouses),
   with a lattice :data:`CORNER_COARSEN` times coarser (the radius stays): the ants walk from
   corner to corner, about as many moves as the path has bends; else ``"connected"`` (scattered
   clutter, where every pixel is a corner): the lattice plus extra nodes wherever it misses a
@@ -43,9 +43,10 @@ RADIUS_SPACINGS = 8
 #: The built-in map's lattice (the thesis's).
 BUILTIN_SETTINGS = {"spacing": 10, "radius": 150.0, "nodes": "lattice"}
 #: ``nodes="auto"`` takes ``"corners"`` when the map's convex obstacle corners are at most this
-#: fraction of its free pixels (measured: office and warehouse floors 0.002-0.003, a maze of 8 px
-#: corridors 0.01, a city map 0.011; 20 % random clutter 0.4, the GPPC AR0500SR 0.08).
-CORNER_FRACTION = 0.02
+#: fraction of its free pixels (measured: office and warehouse floors 0.0015-0.0025; a maze of 8 px
+#: corridors 0.0095 and a city map 0.011 stay ``"connected"``: on bench_scale's maze the corner
+#: graph's ants took 31 s against 13 s, backtracking out of its dead ends; 20 % random clutter 0.4).
+CORNER_FRACTION = 0.005
 #: ``"corners"`` (derived): the lattice is this many times coarser than ``"connected"``'s, with the same radius.
 CORNER_COARSEN = 2
 #: Bytes per (lattice node x stencil offset) of a build: the full layout's targets and flags, the
