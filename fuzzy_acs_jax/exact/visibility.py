@@ -39,12 +39,18 @@ def convex_corners(inflated: np.ndarray, contact: str = "forbidden") -> np.ndarr
     on the diagonal (inside the free diagonal pixel).
     """
     check_contact(contact, "convex_corners")
+    return _corner_points(inflated, contact)[0]
+
+
+def _corner_points(inflated: np.ndarray, contact: str):
+    """(f64 [n, 2] :func:`convex_corners`, int [n] sx sy of each: the corner's diagonal sense)."""
     off = 0.5 if contact == "allowed" else 0.5 - 1.0 / EXACT_SCALE  # from the free pixel p that touches it
-    out = []
+    pts, sign = [], []
     for (sx, sy), mask in convex_corner_masks(inflated).items():  # (graph.corners: the same corners)
         ys, xs = np.nonzero(mask)
-        out.append(np.stack([xs - sx * off, ys - sy * off], axis=1))
-    return np.concatenate(out).astype(np.float64)
+        pts.append(np.stack([xs - sx * off, ys - sy * off], axis=1))
+        sign.append(np.full(len(xs), sx * sy))
+    return np.concatenate(pts).astype(np.float64), np.concatenate(sign)
 
 
 def _corners_near(inflated: np.ndarray, contact: str, xy: np.ndarray, near: float) -> np.ndarray:
@@ -272,13 +278,7 @@ class AnyAngleOracle:
     def __init__(self, inflated: np.ndarray, contact: str = "forbidden", max_pairs: int = ORACLE_MAX_PAIRS):
         check_contact(contact, "AnyAngleOracle")
         self.inflated, self.contact = np.asarray(inflated, bool), contact
-        corners, sign = [], []
-        off = 0.5 if contact == "allowed" else 0.5 - 1.0 / EXACT_SCALE
-        for (sx, sy), mask in convex_corner_masks(self.inflated).items():
-            ys, xs = np.nonzero(mask)
-            corners.append(np.stack([xs - sx * off, ys - sy * off], axis=1))
-            sign.append(np.full(len(xs), sx * sy))
-        self.pts, self.sign = np.concatenate(corners), np.concatenate(sign)
+        self.pts, self.sign = _corner_points(self.inflated, contact)
         n = len(self.pts)
         if n * (n - 1) // 2 > max_pairs:
             raise ValueError(f"AnyAngleOracle: {n} convex corners give {n * (n - 1) // 2} pairs, over max_pairs={max_pairs}")

@@ -392,23 +392,33 @@ def _feasible_pairs(free_pad: np.ndarray, pad: int, src: np.ndarray, deltas: np.
     if len(src) == 0:
         return np.zeros(0, dtype=bool)
     # each distinct offset's touched cells once (a move set repeats few offsets many times)
+    uniq, inv = _unique_offsets(deltas)
+    touched = [_touched(int(dx), int(dy), contact) for dx, dy in uniq]
+    cells = _ragged_table([c for c, _ in touched], 2)
+    pairs = None if contact == "forbidden" else _ragged_table([p for _, p in touched], (2, 2))
+    src = np.asarray(src, dtype=np.int64)
+    return np.concatenate([_feasible_chunk(free_pad, pad, src[a:b], inv[a:b], cells, pairs)
+                           for a, b in _pieces(cells[1][inv])])
+
+
+def _unique_offsets(deltas):
+    """(int64 [u, 2] the distinct offsets, sorted as ``unique(axis=0)`` sorts; int64 [n] each
+    one's index): by one scalar key per offset (``unique(axis=0)`` sorts rows, ~10x slower)."""
     deltas = np.asarray(deltas, dtype=np.int64).reshape(-1, 2)
     lo = deltas.min(0)
     span = int(deltas[:, 1].max() - lo[1]) + 1
     code, inv = np.unique((deltas[:, 0] - lo[0]) * span + (deltas[:, 1] - lo[1]), return_inverse=True)
-    uniq = np.stack([code // span + lo[0], code % span + lo[1]], axis=1)  # sorted as unique(axis=0) sorts
-    inv = inv.reshape(-1)
-    touched = [_touched(int(dx), int(dy), contact) for dx, dy in uniq]
-    cells = _ragged_table([c for c, _ in touched], 2)
-    pairs = None if contact == "forbidden" else _ragged_table([p for _, p in touched], (2, 2))
-    # in pieces of at most PAIRS_CELLS touched cells: the gather is [cells, 2] int64 (memory
-    # bounded whatever the number and length of the segments; the same result)
-    cum = np.cumsum(cells[1][inv])
+    return np.stack([code // span + lo[0], code % span + lo[1]], axis=1), inv.reshape(-1)
+
+
+def _pieces(counts):
+    """[(a, b)]: consecutive ranges of items whose ``counts`` (int [n] cells each) sum to at most
+    about :data:`PAIRS_CELLS` (one item more may end a piece): the gathers stay memory bounded
+    whatever the number and length of the segments, with the same result."""
+    cum = np.cumsum(counts)
     cuts = np.searchsorted(cum, np.arange(PAIRS_CELLS, cum[-1], PAIRS_CELLS, dtype=np.int64), side="right")
-    bounds = [0, *np.unique(cuts).tolist(), len(src)]
-    src = np.asarray(src, dtype=np.int64)
-    return np.concatenate([_feasible_chunk(free_pad, pad, src[a:b], inv[a:b], cells, pairs)
-                           for a, b in zip(bounds[:-1], bounds[1:]) if b > a])
+    bounds = [0, *np.unique(cuts).tolist(), len(counts)]
+    return [(a, b) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
 
 
 #: :func:`_feasible_pairs` gathers at most about this many touched cells at once.

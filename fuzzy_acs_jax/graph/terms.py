@@ -6,7 +6,7 @@ import math
 import jax
 import numpy as np
 
-from .geometry import PAIRS_CELLS, _cast_rays, _padded_free, _ragged_table, _ragged_take, _touched
+from .geometry import _cast_rays, _padded_free, _pieces, _ragged_table, _ragged_take, _touched, _unique_offsets
 
 
 def _segment_clearance(xy, nbr, valid, dist, robot_radius: float):
@@ -24,28 +24,21 @@ def _pair_clearance(src, deltas, dist) -> np.ndarray:
     """f64 [m]: the smallest ``dist`` over the pixels each segment src[i] -> src[i] + deltas[i]
     (int [m, 2] (x, y)) touches (:func:`geometry.segment_cells`, both ends included; they lie in
     the box of the two end pixels, inside the map). Each distinct offset's cells are listed
-    once, then gathered in pieces of at most :data:`geometry.PAIRS_CELLS` cells."""
+    once, then gathered in pieces (:func:`geometry._pieces`)."""
     deltas = np.asarray(deltas, np.int64).reshape(-1, 2)
     if len(deltas) == 0:
         return np.zeros(0, np.float64)
-    lo = deltas.min(0)
-    span = int(deltas[:, 1].max() - lo[1]) + 1
-    code, inv = np.unique((deltas[:, 0] - lo[0]) * span + (deltas[:, 1] - lo[1]), return_inverse=True)
-    inv = inv.reshape(-1)
+    uniq, inv = _unique_offsets(deltas)
     w = dist.shape[1]
     flat_dist = np.ascontiguousarray(dist).ravel()
-    cells = [_touched(int(c // span + lo[0]), int(c % span + lo[1]), "forbidden")[0] for c in code]
+    cells = [_touched(int(dx), int(dy), "forbidden")[0] for dx, dy in uniq]
     table = _ragged_table([c[:, 1] * w + c[:, 0] for c in cells], ())
     base = src[:, 1] * w + src[:, 0]
-    cum = np.cumsum(table[1][inv])
-    cuts = np.searchsorted(cum, np.arange(PAIRS_CELLS, cum[-1], PAIRS_CELLS, dtype=np.int64), side="right")
-    bounds = [0, *np.unique(cuts).tolist(), len(src)]
     out = np.empty(len(src), np.float64)
-    for a, b in zip(bounds[:-1], bounds[1:]):
-        if b > a:
-            owner, pix = _ragged_take(table, inv[a:b])
-            vals = flat_dist[base[a:b][owner] + pix]
-            out[a:b] = np.minimum.reduceat(vals, np.searchsorted(owner, np.arange(b - a)))
+    for a, b in _pieces(table[1][inv]):
+        owner, pix = _ragged_take(table, inv[a:b])
+        vals = flat_dist[base[a:b][owner] + pix]
+        out[a:b] = np.minimum.reduceat(vals, np.searchsorted(owner, np.arange(b - a)))
     return out
 
 
