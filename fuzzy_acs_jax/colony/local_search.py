@@ -121,7 +121,8 @@ def local_search(graph: MoveGraph, nodes, ok, config: ColonyConfig, w_turn=None)
     if config.local_search == "none":
         return nodes
     w = w_turn if config.cost == "turn" else None
-    new = nodes
-    for _ in range(config.ls_passes):
-        new = move_pass(graph, drop_pass(graph, new, config.cost == "clearance"), w)
+    costly = config.cost == "clearance"
+    # one traced pass in a loop, not ls_passes copies: the pass is most of a colony's trace and
+    # compile time (a test colony: 5.8 s unrolled twice)
+    new = jax.lax.fori_loop(0, config.ls_passes, lambda _, x: move_pass(graph, drop_pass(graph, x, costly), w), nodes)
     return jnp.where(ok, new, nodes)

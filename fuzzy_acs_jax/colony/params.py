@@ -215,7 +215,7 @@ class ColonyConfig:
         own = "ColonyConfig"
         # NumPy integers and bools are stored as Python ones (hashing, JSON)
         for name, hi in (("n_ants", 100_000), ("n_iters", 10 ** 7), ("max_steps", 10 ** 6),
-                         ("ls_passes", 16),  # each pass is unrolled into the program
+                         ("ls_passes", 16),
                          ("roulette_block", 4096)):
             object.__setattr__(self, name, check_int(own, name, getattr(self, name), 1, hi))
         object.__setattr__(self, "walk_steps", check_int(own, "walk_steps", self.walk_steps, 0, 10 ** 7))
