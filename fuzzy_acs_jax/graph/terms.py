@@ -6,7 +6,8 @@ import math
 import jax
 import numpy as np
 
-from .geometry import _cast_rays, _padded_free, _pieces, _ragged_table, _ragged_take, _touched, _unique_offsets
+from .geometry import _padded_free, _pieces, _ragged_table, _ragged_take, _touched, _unique_offsets
+from .rays import _cast_rays
 
 
 def _segment_clearance(xy, nbr, valid, dist, robot_radius: float):

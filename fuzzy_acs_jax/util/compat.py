@@ -32,7 +32,7 @@ MOVED = {
                           "pursuit.paths",),
     "following": ("pipeline.following", "pursuit.kinematics", "graph.geometry", "pursuit.paths", "pipeline.results",
                   "pursuit.types", "plotting", "util.checks", "util.records", "pursuit.rollouts", "maps.resolution",),
-    "geometry": ("graph.geometry",),
+    "geometry": ("graph.geometry", "graph.rays"),
     "io": ("util.records",),
     "kinematics": ("pursuit.kinematics", "util.checks",),
     "local_search": ("colony.local_search", "colony.params", "graph.types", "graph.paths",),

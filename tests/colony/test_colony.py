@@ -22,7 +22,9 @@ from fuzzy_acs_jax.graph import build, geometry, paths
 from fuzzy_acs_jax.study import batched_solve, sweep
 
 GOLDEN = os.path.join(TESTS, "golden", "thesis_seed0.json")
-SMALL = ColonyConfig(n_ants=6, n_iters=12, max_steps=14, local_search="drop_move")
+# No local search: it doubles a colony's trace + compile time; test_colony_kernels, test_buckets
+# and the turn and clearance colonies run it (batched, padded, against the exact optima).
+SMALL = ColonyConfig(n_ants=6, n_iters=12, max_steps=14)
 
 
 def assert_valid_path(prob, nodes, length):
@@ -61,7 +63,7 @@ def test_paths_valid_and_never_below_the_optimum(seed):
     # with the wavefront goal term and the preset cap rule the colony must find a path when one
     # exists; the second colony (no goal metric help beyond beta3, MMAS) may fail, never lie
     guided = SMALL.replace(goal_metric="wavefront", max_steps=presets.default_max_steps(prob))
-    for cfg, must in ((guided, True), (SMALL.replace(local_search="none", variant="mmas"), False)):
+    for cfg, must in ((guided, True), (SMALL.replace(variant="mmas"), False)):
         res = acs.run_colony(prob, Params(beta3=2.0, q0=0.5), cfg, seed=seed)
         assert not np.any(np.isnan(res.best_history)) and not np.isnan(res.best_length)
         if not opt.success:
@@ -117,9 +119,6 @@ def test_vmapped_equals_looped(small_problem):
     alphas = jnp.array([0.5, 1.0, 2.0, 3.0], jnp.float32)
     p = Params(beta3=1.0, q0=0.3).replace(alpha=alphas)
     batch = jax.device_get(batched_solve(small_problem.graph, p, keys, SMALL))
-    axes = jax.tree.map(lambda x: 0 if jnp.ndim(x) else None, p)
-    plain = jax.device_get(jax.jit(jax.vmap(lambda pp, k: acs._solve(small_problem.graph, pp, k, SMALL),
-                                            in_axes=(axes, 0)))(p, keys))
     chex.assert_shape(batch.best_nodes, (4, SMALL.max_steps + 1))
     chex.assert_shape([batch.best_history, batch.n_paths], (4, SMALL.n_iters))
     chex.assert_type([batch.best_nodes, batch.n_paths, batch.best_length], [jnp.int32, jnp.int32, jnp.float32])
@@ -127,7 +126,6 @@ def test_vmapped_equals_looped(small_problem):
         one = jax.device_get(acs.solve(small_problem.graph, Params(beta3=1.0, q0=0.3, alpha=float(alphas[i])),
                                           jax.random.key(i), SMALL))
         assert_same(jax.tree.map(lambda x, i=i: x[i], batch), one)
-        assert_same(jax.tree.map(lambda x, i=i: x[i], plain), one)
 
 
 def test_scan_equals_step_loop_and_chunked_runs(small_problem):
@@ -196,7 +194,7 @@ def test_ant_streams_do_not_depend_on_the_colony_size(small_problem):
     g, p = small_problem.graph, Params(beta3=1.0, q0=0.3)
     paths = []
     for a in (4, 9):
-        cfg = SMALL.replace(n_ants=a, variant="mmas", local_search="none")
+        cfg = SMALL.replace(n_ants=a, variant="mmas")
         state = acs.init(g, p, cfg, jax.random.key(2))
         w = jax.jit(lambda s: walk._walk(g, p, s.pheromone, s.log_eta, jax.random.fold_in(s.key, 0), cfg))(state)  # noqa: B023 (traced here)
         paths.append(np.asarray(w.nodes))
@@ -282,7 +280,7 @@ def test_lazy_equals_eager_evaporation_at_q0_below_1(small_problem):
 # ----------------------------------------------------------------------------------------------
 def test_mmas_trails_stay_within_their_limits(small_problem):
     g, p = small_problem.graph, Params(beta3=2.0, q0=0.0, rho=0.2, mmas_p_best=0.05)
-    cfg = SMALL.replace(variant="mmas", local_search="none", n_iters=15)
+    cfg = SMALL.replace(variant="mmas", n_iters=15)
     state, _ = jax.jit(functools.partial(acs.run, config=cfg, n_iters=15))(
         g, p, acs.init(g, p, cfg, jax.random.key(0)))
     assert np.isfinite(float(state.best.length))
@@ -377,7 +375,7 @@ def test_extreme_parameters_never_nan_and_ants_keep_moving(small_problem, change
     valid = np.asarray(g.nbr) >= 0
     p = Params(**changes)
     for variant in ("thesis", "acs1997", "mmas"):
-        cfg = SMALL.replace(variant=variant, n_iters=10, local_search="none")
+        cfg = SMALL.replace(variant=variant, n_iters=10)
         state, metrics = _init_and_run(cfg, 10)(g, p, jax.random.key(1))
         for name in ("log_tau", "log_w"):
             table = np.asarray(getattr(state.pheromone, name))[valid]

@@ -23,12 +23,12 @@ def test_padding_is_inert(small_problem):
     n, k, n_off, half = buckets.graph_shape(g)
     padded = buckets.pad_graph(g, (n + 37, k + 9, n_off + 5, half + 2))
     p = Params(beta3=2.0, q0=0.5)
-    for cfg in (CFG, CFG.replace(variant="mmas", local_search="none")):
-        a = jax.device_get(colony.solve(g, p, jax.random.key(3), cfg))
-        b = jax.device_get(colony.solve(padded, p, jax.random.key(3), cfg))
-        for name in FIELDS:
-            np.testing.assert_array_equal(getattr(b, name), getattr(a, name), err_msg=name)
-        np.testing.assert_array_equal(b.tau[:n, :k], a.tau)
+    cfg = CFG.replace(variant="mmas")  # MMAS's trail limits and the local search both read the padding
+    a = jax.device_get(colony.solve(g, p, jax.random.key(3), cfg))
+    b = jax.device_get(colony.solve(padded, p, jax.random.key(3), cfg))
+    for name in FIELDS:
+        np.testing.assert_array_equal(getattr(b, name), getattr(a, name), err_msg=name)
+    np.testing.assert_array_equal(b.tau[:n, :k], a.tau)
     with pytest.raises(ValueError, match="does not fit the bucket"):
         buckets.pad_graph(g, (n - 1, k, n_off, half))
 
