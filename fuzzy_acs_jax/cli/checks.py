@@ -49,7 +49,7 @@ def _check_outputs(args) -> None:
         raise _UsageError(f"--gif {gif!r}: the animation is written as GIF only; name the file *.gif")
     for flag in ("--json", "--plot", "--gif"):
         path = getattr(args, flag.lstrip("-"), None)
-        if path is None:
+        if path is None or (flag == "--json" and path == "-"):  # --json -: the JSON on stdout
             continue
         target = _check_output(flag, path)
         if target in seen:
@@ -57,11 +57,32 @@ def _check_outputs(args) -> None:
         seen[target] = flag
 
 
+#: the longest rollout a command runs, in steps (a lax.scan of this many steps per robot)
+MAX_HORIZON = 1_000_000
+
+
 def _check_follow_numbers(args) -> None:
+    """The controller's and the rollout's numbers, against the default drive (DiffDrive())."""
     for name, v in (("--lookahead", args.lookahead), ("--speed", args.speed), ("--max-omega", args.max_omega),
                     ("--goal-radius", args.goal_radius), ("--dt", args.dt)):
         if not (v > 0 and v != float("inf")):
             raise _UsageError(f"{name} must be a finite number > 0, got {v}")
+    if args.dt > 1.0:
+        raise _UsageError(f"--dt must be in (0, 1] s, got {args.dt:g}")
+    if args.speed * args.dt > args.lookahead:
+        raise _UsageError(f"--speed {args.speed:g} m/s x --dt {args.dt:g} s moves the robot {args.speed * args.dt:g} m "
+                          f"per step, past its --lookahead of {args.lookahead:g} m; use a smaller --dt or --speed")
+    drive = DiffDrive()
+    v_max = float(drive.max_wheel_speed) * float(drive.wheel_radius_m)
+    w_max = 2.0 * v_max / float(drive.track_width_m)
+    if args.speed > v_max:
+        raise _UsageError(f"--speed {args.speed:g} m/s is beyond the drive's {v_max:g} m/s (wheel speed limit "
+                          f"{float(drive.max_wheel_speed):g} rad/s x wheel radius {float(drive.wheel_radius_m):g} m)")
+    if args.max_omega > w_max:
+        raise _UsageError(f"--max-omega {args.max_omega:g} rad/s is beyond the drive's {w_max:.3g} rad/s (turning "
+                          "on the spot with both wheels at their limit)")
+    if args.horizon is not None and args.horizon > MAX_HORIZON:
+        raise _UsageError(f"--horizon must be <= {MAX_HORIZON} steps, got {args.horizon}")
 
 
 def _check_planning(args) -> None:
@@ -72,14 +93,31 @@ def _check_planning(args) -> None:
 # ----------------------------------------------------------------------------------------------
 # Commands
 # ----------------------------------------------------------------------------------------------
+#: plan() settings that have their own flag, so --param must not set them (the flag is named instead)
+_NOT_PARAMS = {"n_ants": "--ants", "n_iters": "--iters", "max_steps": "--max-steps", "seed": "--seed",
+               "spacing": "--spacing", "radius": "--radius", "robot_radius": "--robot-radius", "preset": "--preset",
+               "map": "the MAP argument", "optimal": "--optimal", "nodes": "--nodes", "cost": "--cost",
+               "resolution_m": "--resolution", "memory_gb": "--memory-gb", "contact": "--contact", "refine": "--refine"}
+
+
 def _parse_overrides(items):
+    import dataclasses
+
+    from ..colony import Params
+
+    names = [f.name for f in dataclasses.fields(Params)]
     out = {}
     for item in items:
         if "=" not in item:
             raise _UsageError(f"--param expects NAME=VALUE, got {item!r}")
         name, value = item.split("=", 1)
+        name = name.strip()
+        if name in _NOT_PARAMS:
+            raise _UsageError(f"--param {name}: not a colony parameter; set it with {_NOT_PARAMS[name]}")
+        if name not in names:
+            raise _UsageError(f"--param {name}: not a colony parameter (one of: {', '.join(names)})")
         try:
-            out[name.strip()] = float(value)
+            out[name] = float(value)
         except ValueError:
             raise _UsageError(f"--param {name}: value must be a number, got {value!r}") from None
     return out

@@ -15,9 +15,15 @@ is a result: status 0, ``success: false`` and the reason.
 """
 from __future__ import annotations
 
+import contextlib
+import json
 import os
+import signal
 import sys
+import threading
 import time
+import types
+import warnings
 
 import fuzzy_acs_jax as pkg
 
@@ -92,9 +98,12 @@ def _cmd_plan(args) -> int:
 def _emit(res, args, command) -> int:
     """Writes what was asked for (JSON, figure, animation) and prints the one human line."""
     _add_startup(res)
+    to_stdout = args.json == "-"  # then stdout holds the JSON alone; the summary goes to stderr
     try:
         with _Progress(command, not args.quiet) as progress:
-            if args.json:
+            if to_stdout:
+                print(json.dumps(res.to_json(), indent=2, allow_nan=False))
+            elif args.json:
                 progress.stage(f"writing {args.json}")
                 res.save_json(args.json)
             if args.plot:
@@ -107,8 +116,20 @@ def _emit(res, args, command) -> int:
         print(f"fuzzy-acs {command}: error: cannot write {err.filename!r}: {err.strerror}", file=sys.stderr)
         return 2
     if not args.quiet:
-        print(res.summary())
+        print(res.summary(), file=sys.stderr if to_stdout else sys.stdout)
     return 0
+
+
+#: the planning flags 'follow' ignores with --waypoints (the plan file fixes them)
+_PLANNING_DESTS = ("start", "goal", "robot_radius", "preset", "ants", "iters", "spacing", "radius", "seed", "nodes",
+                   "cost", "param", "refine", "max_steps")
+
+
+def _planning_flags_given(args) -> list[str]:
+    """The planning flags given on this 'follow' command line (against the parser's defaults)."""
+    defaults = build_parser().parse_args(["follow"])
+    return [f"--{d.replace('_', '-')}" for d in _PLANNING_DESTS
+            if hasattr(args, d) and getattr(args, d) != getattr(defaults, d, None)]
 
 
 def _cmd_follow(args) -> int:
@@ -117,6 +138,10 @@ def _cmd_follow(args) -> int:
         _check_follow_numbers(args)
         if not args.waypoints:
             _check_planning(args)
+        elif _planning_flags_given(args):
+            given = " ".join(_planning_flags_given(args))
+            raise _UsageError(f"--waypoints {args.waypoints} fixes the path; {given} would plan another: "
+                              "leave them out, or plan with them (without --waypoints)")
         _check_outputs(args)
         wp = map_path = res_m = None
         contact = None  # a plan made here is checked with its own convention
@@ -228,14 +253,57 @@ def main(argv=None) -> int:
     if args.command is None:
         parser.print_help()
         return 0
-    _start_jax(args)
-    if args.command == "plan":
-        return _cmd_plan(args)
-    if args.command == "study":
-        return _cmd_study(args)
-    if args.command == "navigate":
-        return _cmd_navigate(args)
-    return _cmd_follow(args)
+    prog = f"fuzzy-acs {args.command}" + (f" {args.study_command}" if getattr(args, "study_command", None) else "")
+    with _one_line_faults(prog, resumable=getattr(args, "study_command", None) == "run") as status:
+        _start_jax(args)
+        command = {"plan": _cmd_plan, "study": _cmd_study, "navigate": _cmd_navigate}.get(args.command, _cmd_follow)
+        status.code = command(args)
+    return status.code
+
+
+class _Terminated(BaseException):
+    """SIGTERM, raised where the process is (as Ctrl-C raises KeyboardInterrupt): every
+    ``finally`` and temp-file clean-up runs before the command ends."""
+
+
+def _raise_terminated(signum, frame):
+    raise _Terminated()
+
+
+@contextlib.contextmanager
+def _one_line_faults(prog: str, resumable: bool):
+    """The expected ways a command stops early, each as one line on stderr and an exit status:
+    Ctrl-C 130, SIGTERM 143, an OS error (a full disk, a read-only folder, a file-size limit) or
+    XLA out of memory 1. Files in flight are temp files, removed on the way out; final names are
+    complete. Anything else keeps its traceback."""
+    status = types.SimpleNamespace(code=1)
+    in_main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _raise_terminated) if in_main else None
+    again = "; rerun the same command to resume" if resumable else ""
+    old_show = warnings.showwarning
+    warnings.showwarning = lambda msg, cat, *a, **k: print(f"{prog}: warning: {msg}", file=sys.stderr)
+    try:
+        yield status
+    except KeyboardInterrupt:
+        print(f"{prog}: interrupted{again}", file=sys.stderr)
+        status.code = 130
+    except _Terminated:
+        print(f"{prog}: terminated{again}", file=sys.stderr)
+        status.code = 143
+    except OSError as err:
+        where = f"{err.filename}: " if err.filename else ""
+        print(f"{prog}: error: {where}{err.strerror or err}{again}", file=sys.stderr)
+        status.code = 1
+    except Exception as err:  # XLA's out of memory is a runtime error of jaxlib's own type
+        if "RESOURCE_EXHAUSTED" not in str(err):
+            raise
+        print(f"{prog}: error: out of memory ({str(err).splitlines()[0][:160]}); plan for less with a smaller "
+              "--memory-gb, fewer --ants or a coarser --spacing", file=sys.stderr)
+        status.code = 1
+    finally:
+        warnings.showwarning = old_show
+        if in_main:
+            signal.signal(signal.SIGTERM, previous)
 
 
 def run() -> None:

@@ -316,7 +316,11 @@ def _add_study_parsers(sub, raw):
     r.add_argument("--process-id", type=_int_in("--process-id", 0), help="this process, 0 .. P-1 (with --coordinator)")
     r.add_argument("--distributed", action="store_true",
                    help="call jax.distributed.initialize() with auto-detection (Slurm, Kubernetes, MPI)")
+    r.add_argument("--coordinator-timeout", type=_int_in("--coordinator-timeout", 1, 86400), default=60, metavar="S",
+                   help="give up when no coordinator answers within S seconds, 1 .. 86400 (default 60)")
     r.add_argument("--max-chunks", type=_int_in("--max-chunks", 0), help="stop after this many chunks (rerun to resume)")
+    r.add_argument("--strict", action="store_true",
+                   help="refuse to resume a folder whose last run used other code or versions (default: a warning)")
     r.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
     rep = ss.add_parser("report", help="a markdown table (and a figure) of a study folder", formatter_class=raw,
                         description="Success share, median / p90 gap to the exact optimum and median length per "

@@ -40,13 +40,25 @@ def _study_run(args, study_lib) -> int:
             jax.config.update("jax_num_cpu_devices", max(args.devices, jax.config.jax_num_cpu_devices))
         except RuntimeError:
             pass
-    if args.coordinator is not None:
-        jax.distributed.initialize(args.coordinator, num_processes=args.num_processes, process_id=args.process_id)
-    elif args.distributed:
-        jax.distributed.initialize()
-    study = resolve(spec)  # every check before anything compiles
+    study = resolve(spec)  # every check before anything compiles or connects
+    if args.coordinator is not None or args.distributed:
+        where = f"the coordinator at {args.coordinator}" if args.coordinator else "the cluster's coordinator"
+        me = f" as process {args.process_id} of {args.num_processes}" if args.coordinator else ""
+        print(f"fuzzy-acs study run: waiting up to {args.coordinator_timeout} s for {where}{me} "
+              "(--coordinator-timeout)", file=sys.stderr, flush=True)
+        try:
+            jax.distributed.initialize(args.coordinator, num_processes=args.num_processes,
+                                       process_id=args.process_id, initialization_timeout=args.coordinator_timeout)
+        except Exception as err:  # jaxlib raises its own runtime error on a timeout
+            raise _UsageError(f"no coordinator answered at {args.coordinator or '(auto-detected)'} within "
+                              f"{args.coordinator_timeout} s ({str(err).splitlines()[0][:120]}); start process 0 "
+                              "first, check HOST:PORT, or raise --coordinator-timeout") from None
+
+    def log(line):
+        print(f"fuzzy-acs study run: warning: {line}", file=sys.stderr)
     res = study_lib.run_study(study, args.out, memory_gb=args.memory_gb or study_lib.DEFAULT_MEMORY_GB,
-                              devices=args.devices, progress=not args.quiet, max_chunks=args.max_chunks)
+                              devices=args.devices, progress=not args.quiet, max_chunks=args.max_chunks,
+                              strict=args.strict, log=log)
     if not args.quiet:
         state = "finished" if res.finished else "not finished (rerun the same command to resume)"
         print(f"study {spec.name!r}: {state}; this process ran {res.chunks_run} chunks ({res.colonies} colonies) "

@@ -184,6 +184,8 @@ def solve(graph: MoveGraph, params: Params, key, config: ColonyConfig) -> Colony
       :class:`ColonyResult`. ``jax.vmap(solve)`` works; :func:`make_solver` with ``batched=True``
       is the faster layout for a batch.
     """
+    check_type(params, Params, "solve params must be a fuzzy_acs_jax.colony.Params", error=TypeError)
+    check_type(config, ColonyConfig, "solve config must be a fuzzy_acs_jax.colony.ColonyConfig", error=TypeError)
     return make_solver(config)(graph, params, key)
 
 

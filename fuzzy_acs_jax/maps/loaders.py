@@ -36,14 +36,15 @@ def _check_file(path) -> str:
 
 
 def _read_grey(path: str) -> np.ndarray:
-    """Grey levels uint8 [H, W] of an image file (PIL, which matplotlib depends on)."""
+    """Grey levels [H, W] of an image file on the 0 .. 255 scale (PIL, which matplotlib depends
+    on): uint8 for 8-bit images; float64 for 16-bit ones, read at their bit depth's scale
+    (65535 is white), so a grey is the same fraction of white at either depth."""
     from PIL import Image, UnidentifiedImageError
 
     try:
         with Image.open(path) as im:
-            if im.mode in ("I;16", "I;16B", "I"):
-                arr = np.asarray(im, dtype=np.float64)
-                arr = np.round(255.0 * arr / max(arr.max(), 1.0)).astype(np.uint8)
+            if im.mode in ("I;16", "I;16B", "I;16L", "I"):  # Pillow opens 16-bit PNG / PGM as these
+                arr = np.asarray(im, dtype=np.float64) * (255.0 / 65535.0)
             else:
                 arr = np.asarray(im.convert("L"), dtype=np.uint8)
     except (UnidentifiedImageError, OSError, SyntaxError) as err:

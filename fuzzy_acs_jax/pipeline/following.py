@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import time
 
 import jax
@@ -102,6 +103,9 @@ def _path_and_map(path, occupancy, robot):
         if not plan_res.success:
             raise ValueError(f"the plan has no path to follow: {plan_res.reason}")
         waypoints = np.asarray(plan_res.waypoints, dtype=np.float64)
+    elif isinstance(path, (str, os.PathLike)):
+        raise TypeError(f"follow(path={os.fspath(path)!r}): path must be a PlanResult or an [m, 2] array of "
+                        "(x, y) pixels; for a plan file use 'fuzzy-acs follow --waypoints FILE'")
     else:
         waypoints = np.asarray(path, dtype=np.float64)
         if waypoints.size == 0 or (waypoints.ndim == 2 and np.isnan(waypoints).any(axis=1).all()):

@@ -211,7 +211,7 @@ class Planner:
     """One map, robot and node-set settings; :meth:`plan` answers queries on them.
 
     Args:
-      map: an :class:`maps.OccupancyMap`, a file path, or None for the built-in map.
+      map: an :class:`maps.OccupancyMap`, a file path, or None (or "builtin", as in a study spec) for the built-in map.
       resolution_m, spacing, radius, robot_radius, contact, nodes, memory_gb: as :func:`pipeline.plan`
         (spacing, radius and ``nodes="auto"`` are chosen from the map when not given:
         :func:`graph.derived_settings`; ``chosen`` names what was chosen).
@@ -233,6 +233,8 @@ class Planner:
         check_nodes(nodes, "Planner", auto=True)
         check_resolution(resolution_m, "Planner")
         self.cache_dir = graph_cache_dir(graph_cache)
+        if isinstance(map, str) and map == "builtin":  # the name a study spec uses for it
+            map = None
         m = maps_lib.builtin_map() if map is None else (map if isinstance(map, maps_lib.OccupancyMap)
                                                          else maps_lib.load_map(map))
         self.map = with_resolution(m, resolution_m)
@@ -329,7 +331,7 @@ def plan(
     """Plans a path with a named preset (one query of a :class:`Planner` on the map).
 
     Args:
-      map: an :class:`maps.OccupancyMap`, a file path, or None for the built-in thesis-like map.
+      map: an :class:`maps.OccupancyMap`, a file path, or None (or "builtin", as in a study spec) for the built-in thesis-like map.
       start, goal: (x, y) pixels; default the thesis's (50, 50) and (250, 250) on the built-in
         map (required for any other map).
       resolution_m: metres per pixel (finite, > 0) for a map that carries no resolution of its

@@ -64,7 +64,8 @@ class FollowResult:
         ctext = "" if clear is None else f", min clearance {100 * clear:.1f} cm{' (COLLISION)' if m['collided'] else ''}"
         t = "" if m["time_to_goal_s"] is None else f" in {m['time_to_goal_s']:.1f} s"
         res = self.map.resolution_m
-        return (f"robot {state}{t}, driven {m['executed_length_m']:.2f} m, max cross-track "
+        lead = "COLLISION: " if m["collided"] else ""  # never a line that starts "reached" after a collision
+        return (f"{lead}robot {state}{t}, driven {m['executed_length_m']:.2f} m, max cross-track "
                 f"{100 * m['cross_track_max_m']:.1f} cm{ctext}, at "
                 f"{scale_text(res, float(self.robot.footprint_radius_m) / res)}")
 
@@ -359,7 +360,8 @@ class NavigateResult:
         t_goal = "" if self.time_to_goal_s is None else f" in {self.time_to_goal_s:.1f} s"
         clear = self.min_clearance_m
         ctext = "" if clear is None else f", min clearance {100 * clear:.1f} cm{' (COLLISION)' if self.collided else ''}"
-        return (f"{state}{t_goal}, driven {self.path_length_m:.2f} m (planned {self.plan.length:.2f} px = "
+        lead = "COLLISION: " if self.collided else ""
+        return (f"{lead}{state}{t_goal}, driven {self.path_length_m:.2f} m (planned {self.plan.length:.2f} px = "
                 f"{self.plan.length * self.resolution_m:.2f} m), max cross-track {100 * self.cross_track_max_m:.1f} cm"
                 f"{ctext}, at {scale} ({timing})")
 

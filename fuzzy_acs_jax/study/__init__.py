@@ -1,9 +1,10 @@
 """Declared studies (maps x queries x grid x seeds) and in-memory parameter sweeps."""
 
 from ..util import compat
+from .folder import StudyError
 from .layout import DEFAULT_MEMORY_GB, Bucket, colony_bytes, plan_layout
 from .reporting import plot_report, report, summarize
-from .run import StudyError, StudyRun, load_results, run_study
+from .run import StudyRun, load_results, run_study
 from .spec import MAX_SEEDS, STREAMS, Query, ResolvedQuery, ResolvedStudy, SpecError, StudySpec, load_spec, resolve
 from .sweeps import SweepResult, batched_solve, gap_summary, sweep
 

@@ -9,6 +9,7 @@ chunks, processes and keys: docs/design/studies.md, "A study" and "Chunks, devic
 """
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import datetime
 import functools
@@ -18,6 +19,7 @@ import math
 import os
 import sys
 import time
+import warnings
 from typing import Callable
 
 import jax
@@ -26,19 +28,23 @@ import numpy as np
 
 from ..colony import PARAM_RANGES, ColonyConfig, Params, make_solver
 from ..graph import buckets
-from ..util import provenance, write_json_atomic
+from ..util import provenance, source_digest, write_json_atomic
 from ..util.records import write_atomic
+from .folder import (
+    FolderLock,
+    StudyError,
+    check_chunk,
+    chunk_metadata,
+    chunk_name,
+    comparable_spec,
+    read_chunks,
+    remove_stale_temps,
+    study_hash,
+)
 from .layout import DEFAULT_MEMORY_GB, Bucket, _chunks, _json, plan_layout
 from .spec import ResolvedStudy, StudySpec, load_spec, resolve
 
 __all__ = ["StudyError", "StudyRun", "run_study", "load_results"]
-
-
-_CHUNK_GLOB = "chunk-*.parquet"
-
-
-class StudyError(ValueError):
-    """A study folder that cannot be used as asked (another spec, not a study, incomplete)."""
 
 
 # ----------------------------------------------------------------------------------------------
@@ -204,16 +210,16 @@ def _schema(study: ResolvedStudy):
     return pa.schema(fields)
 
 
-def _write_parquet_atomic(path: str, cols: dict, schema) -> None:
+def _write_parquet_atomic(path: str, cols: dict, schema, metadata: dict) -> None:
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    table = pa.Table.from_pydict(cols, schema=schema)
+    table = pa.Table.from_pydict(cols, schema=schema.with_metadata({**(schema.metadata or {}), **metadata}))
     write_atomic(path, lambda tmp: pq.write_table(table, tmp), ".parquet")
 
 
 def _chunk_path(folder: str, cid: int) -> str:
-    return os.path.join(folder, f"chunk-{cid:06d}.parquet")
+    return os.path.join(folder, chunk_name(cid))
 
 
 def _now() -> str:
@@ -224,8 +230,11 @@ def _now() -> str:
 # The folder
 # ----------------------------------------------------------------------------------------------
 def _read_json(path: str) -> dict:
-    with open(path, encoding="utf-8") as fh:
-        return json.load(fh)
+    try:
+        with open(path, encoding="utf-8") as fh:
+            return json.load(fh)
+    except ValueError as err:
+        raise StudyError(f"{path}: not valid JSON ({err}); restore it, or delete the folder to start again") from None
 
 
 def _diff(a, b, prefix="") -> list[str]:
@@ -245,9 +254,9 @@ def _open_folder(folder: str, study: ResolvedStudy) -> dict | None:
             raise StudyError(f"{folder}: not empty and has no study.json; refusing to write a study into it")
         return None
     meta = _read_json(meta_path)
-    spec = study.to_json()
-    if meta.get("spec") != spec:
-        where = ", ".join(_diff(meta.get("spec", {}), spec)[:6])
+    spec = comparable_spec(study.to_json())
+    if comparable_spec(meta.get("spec", {})) != spec:
+        where = ", ".join(_diff(comparable_spec(meta.get("spec", {})), spec)[:6])
         raise StudyError(f"{folder} holds study {meta.get('spec', {}).get('name')!r} made from a different spec "
                          f"(differs in: {where}); use another --out folder, or delete this one to start again")
     return meta
@@ -276,7 +285,8 @@ class StudyRun:
 
 def run_study(spec: StudySpec | ResolvedStudy | str, out: str, *, memory_gb: float = DEFAULT_MEMORY_GB,
               devices: int | None = None, chunk: int | None = None, progress: bool | Callable = False,
-              max_chunks: int | None = None) -> StudyRun:
+              max_chunks: int | None = None, strict: bool = False, log: Callable[[str], None] | None = None
+              ) -> StudyRun:
     """Runs (or resumes) a study into the folder ``out``.
 
     Args:
@@ -288,9 +298,14 @@ def run_study(spec: StudySpec | ResolvedStudy | str, out: str, *, memory_gb: flo
       chunk: colonies per chunk, instead of the memory budget.
       progress: True for a tqdm bar (colonies, colonies/s, ETA) on stderr, or ``f(done, total)``.
       max_chunks: stop after this many chunks (a rerun resumes).
+      strict: refuse to resume a folder written by other code (source digest) or other versions;
+        by default that is a warning.
+      log: ``f(line)`` for what a resume found (recomputed chunks, stale files, other code);
+        default: :func:`warnings.warn`.
 
     Returns:
-      :class:`StudyRun`. Raises SpecError / StudyError / ValueError before anything compiles.
+      :class:`StudyRun`. Raises SpecError / StudyError / ValueError before anything compiles; a
+      second writer of the same folder is refused (StudyError) while the first holds its lock.
     """
     t0 = time.perf_counter()
     study = spec if isinstance(spec, ResolvedStudy) else resolve(load_spec(spec) if isinstance(spec, (str, os.PathLike)) else spec)
@@ -304,29 +319,59 @@ def run_study(spec: StudySpec | ResolvedStudy | str, out: str, *, memory_gb: flo
         raise ValueError(f"max_chunks must be an integer >= 0, got {max_chunks!r}")
     if chunk is not None and (isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1):
         raise ValueError(f"chunk must be an integer >= 1, got {chunk!r}")
-    layout = plan_layout(study, memory_gb, chunk)
+    log = log or (lambda line: warnings.warn(line, stacklevel=3))
     folder = os.path.abspath(os.fspath(out))
+    pid = jax.process_index()
+    # process 0 holds the folder's lock from before it first looks at the folder to the end
+    with (FolderLock(folder) if pid == 0 else contextlib.nullcontext()):
+        return _run_locked(study, folder, local, memory_gb, chunk, progress, max_chunks, strict, log, t0)
+
+
+def _run_locked(study, folder, local, memory_gb, chunk, progress, max_chunks, strict, log, t0) -> StudyRun:
+    layout = plan_layout(study, memory_gb, chunk)
     meta = _open_folder(folder, study)
     if meta is not None:  # a resume keeps the chunk sizes the folder was made with
         sizes = {b["index"]: b["chunk"] for b in meta["layout"]["buckets"]}
         layout = [dataclasses.replace(b, chunk=sizes[b.index]) for b in layout]
     pid, n_proc = jax.process_index(), jax.process_count()
     started = _now()
+    code = {"git_commit": None, "source_digest": source_digest(), "versions": provenance()["versions"]}
+    digest = study_hash(study.to_json(), _layout_json(layout))
     if pid == 0:
-        os.makedirs(folder, exist_ok=True)
         prov = provenance()
+        code["git_commit"] = prov["git_commit"]
+        if meta is not None:
+            _check_same_code(folder, meta, code, strict, log)
+            stale = remove_stale_temps(folder)
+            if stale:
+                log(f"{folder}: removed {len(stale)} temporary file(s) a stopped run left ({', '.join(stale[:3])})")
+        os.makedirs(folder, exist_ok=True)
         base = meta or {"spec": study.to_json(), "started": started, "finished": None, "runs": []}
         base.update({"versions": prov["versions"], "devices": prov["devices"], "platform": prov["platform"],
-                     "git_commit": prov["git_commit"], "host": prov["host"], "compiles": None,
-                     "layout": _layout_json(layout)})
+                     "git_commit": prov["git_commit"], "source_digest": code["source_digest"], "host": prov["host"],
+                     "compiles": None, "layout": _layout_json(layout),
+                     "study_hash": digest if meta is None or meta.get("study_hash") else None})
         write_json_atomic(os.path.join(folder, "study.json"), base)
         for old in glob.glob(os.path.join(folder, "runs", "process-*.json")):
             os.unlink(old)  # earlier calls' records live on in study.json's "runs"
+        digest = base["study_hash"]  # None: a folder from before chunks recorded their study
     _barrier("fuzzy_acs_study_open")
+    if pid != 0:
+        digest = _read_json(os.path.join(folder, "study.json")).get("study_hash")
 
-    todo = [(cid, b, t) for cid, b, t in _chunks(layout) if cid % n_proc == pid]
-    skipped = sum(os.path.exists(_chunk_path(folder, cid)) for cid, _, _ in todo)
-    todo = [c for c in todo if not os.path.exists(_chunk_path(folder, c[0]))]
+    todo, skipped = [], 0
+    for cid, b, tids in _chunks(layout):
+        if cid % n_proc != pid:
+            continue
+        path = _chunk_path(folder, cid)
+        if os.path.exists(path):
+            why, _ = check_chunk(path, digest, cid, tids)
+            if why is None:
+                skipped += 1
+                continue
+            log(f"{path}: {why}; recomputing it")
+            os.unlink(path)
+        todo.append((cid, b, tids))
     if max_chunks is not None:
         todo = todo[:max_chunks]
     total = sum(len(t) for _, _, t in todo)
@@ -336,7 +381,8 @@ def run_study(spec: StudySpec | ResolvedStudy | str, out: str, *, memory_gb: flo
     done = 0
     for i, (cid, b, tids) in enumerate(todo):
         out_arrays = runner.run(b, tids)
-        _write_parquet_atomic(_chunk_path(folder, cid), _rows(study, b, tids, out_arrays), schema)
+        _write_parquet_atomic(_chunk_path(folder, cid), _rows(study, b, tids, out_arrays), schema,
+                              chunk_metadata(digest or "", cid, tids))
         done += len(tids)
         bar(len(tids), done, total)
         if i + 1 == len(todo) or todo[i + 1][1] is not b:
@@ -345,7 +391,7 @@ def run_study(spec: StudySpec | ResolvedStudy | str, out: str, *, memory_gb: flo
     wall = time.perf_counter() - t0
     record = {"process": pid, "of": n_proc, "host": provenance()["host"], "devices": [str(d) for d in local],
               "started": started, "ended": _now(), "chunks_run": len(todo), "colonies": done,
-              "compiles": runner.compiles, "compile_s": round(runner.compile_s, 3), "wall_s": round(wall, 3)}
+              "compiles": runner.compiles, "compile_s": round(runner.compile_s, 3), "wall_s": round(wall, 3), **code}
     write_json_atomic(os.path.join(folder, "runs", f"process-{pid:04d}.json"), record)
     _barrier("fuzzy_acs_study_done")
     finished = all(os.path.exists(_chunk_path(folder, cid)) for cid, _, _ in _chunks(layout))
@@ -357,10 +403,29 @@ def run_study(spec: StudySpec | ResolvedStudy | str, out: str, *, memory_gb: flo
                              "chunks_run": sum(r["chunks_run"] for r in records),
                              "colonies": sum(r["colonies"] for r in records), "compiles": meta["compiles"],
                              "compile_s": sum(r["compile_s"] for r in records),
-                             "wall_s": max(r["wall_s"] for r in records)})
+                             "wall_s": max(r["wall_s"] for r in records), **code})
         meta["finished"] = _now() if finished else None
         write_json_atomic(os.path.join(folder, "study.json"), meta)
     return StudyRun(folder, finished, len(todo), skipped, done, runner.compiles, runner.compile_s, wall)
+
+
+def _check_same_code(folder: str, meta: dict, code: dict, strict: bool, log) -> None:
+    """Warns (or with ``strict`` refuses) when a resume runs other code or versions than the
+    folder's last run: chunks written before and after may then differ."""
+    last = (meta.get("runs") or [{}])[-1]
+    before = {"source_digest": last.get("source_digest", meta.get("source_digest")),
+              "versions": last.get("versions", meta.get("versions"))}
+    differ = [k for k in before if before[k] is not None and before[k] != code[k]]
+    if before["source_digest"] is None:
+        differ.append("source_digest (not recorded)")
+    if not differ:
+        return
+    what = ", ".join(differ)
+    if strict:
+        raise StudyError(f"{folder}: its chunks were written by other code ({what} differ); --strict refuses to "
+                         "resume it: rerun without --strict, or use another --out")
+    log(f"{folder}: resuming with other code than its last run ({what} differ); chunks written before and "
+        "after may differ (--strict refuses)")
 
 
 def _layout_json(layout: list[Bucket]) -> dict:
@@ -394,25 +459,24 @@ def _progress(progress, total: int):
 def load_results(folder: str, *, allow_partial: bool = False):
     """The study's table: a pandas DataFrame, one row per colony, ordered by trial id.
 
-    ``df.attrs["study"]`` holds study.json. An unfinished study raises :class:`StudyError` (rerun
-    to finish it) unless ``allow_partial``. Only Parquet files are read; nothing is unpickled.
+    ``df.attrs["study"]`` holds study.json. Reads only the chunk files the layout names, each
+    checked (its study, chunk id and trials; :mod:`study.folder`), and the trials unique. An
+    unfinished study raises :class:`StudyError` (rerun to finish it) unless ``allow_partial``
+    (then a warning names the missing chunks); a foreign or broken chunk always raises. Only
+    Parquet files are read; nothing is unpickled.
     """
     import pandas as pd
-    import pyarrow.parquet as pq
+    import pyarrow as pa
 
     meta_path = os.path.join(os.fspath(folder), "study.json")
     if not os.path.isfile(meta_path):
         raise StudyError(f"{folder}: not a study folder (no study.json)")
     meta = _read_json(meta_path)
-    files = sorted(glob.glob(os.path.join(os.fspath(folder), _CHUNK_GLOB)))
-    n = meta["layout"]["n_chunks"]
-    if len(files) < n and not allow_partial:
-        raise StudyError(f"{folder}: study {meta['spec']['name']!r} is unfinished ({len(files)} of {n} chunks); "
-                         "rerun the same 'fuzzy-acs study run' to finish it, or pass allow_partial=True")
-    if not files:
+    tables = read_chunks(os.fspath(folder), meta, allow_partial)
+    if not tables:
         df = pd.DataFrame()
     else:
-        df = pd.concat([pq.read_table(f).to_pandas() for f in files], ignore_index=True)
+        df = pa.concat_tables([t.replace_schema_metadata(None) for t in tables]).to_pandas()
         df = df.sort_values("trial", kind="stable").reset_index(drop=True)
     df.attrs["study"] = meta
     return df

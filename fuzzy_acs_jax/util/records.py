@@ -11,6 +11,7 @@ import json
 import math
 import os
 import platform
+import re
 import tempfile
 
 import jax
@@ -72,7 +73,8 @@ def write_atomic(path: str, write, suffix: str = "") -> None:
     path = os.fspath(path)
     folder = os.path.dirname(os.path.abspath(path))
     os.makedirs(folder, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=suffix, dir=folder)
+    who = re.sub(r"[^A-Za-z0-9_.-]", "_", platform.node())[:40]  # a stale one names its writer
+    fd, tmp = tempfile.mkstemp(prefix=f".tmp-{who}-{os.getpid()}-", suffix=suffix, dir=folder)
     try:
         umask = os.umask(0)
         os.umask(umask)

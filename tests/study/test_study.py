@@ -281,3 +281,96 @@ def test_two_processes_of_two_devices_give_the_same_table(ref, tmp_path):
     runs = [json.load(open(os.path.join(out, "runs", f"process-000{i}.json"))) for i in range(2)]
     assert all(r["chunks_run"] > 0 and len(r["devices"]) == 2 for r in runs)
     _frames_equal(study_lib.load_results(out), df)
+
+
+# ----------------------------------------------------------------------------------------------
+# Faults (issue 20): chunks that prove themselves, one writer, other code, a moved folder
+# ----------------------------------------------------------------------------------------------
+def _same_table(a, b):
+    """The table, but the map column by file name: a moved folder's new chunks name the maps at
+    their new place (the spec's folder moved with them)."""
+    assert [os.path.basename(m) for m in a["map"]] == [os.path.basename(m) for m in b["map"]]
+    _frames_equal(a.drop(columns=["map"]), b.drop(columns=["map"]))
+
+
+def _copy_study(ref, tmp_path):
+    import shutil
+
+    path, _, out, _, df = ref
+    root = tmp_path / "copy"
+    shutil.copytree(os.path.dirname(path), root, ignore=shutil.ignore_patterns("ref", "p2", "*.json"))
+    shutil.copytree(out, root / "s")
+    return str(root / "spec.toml"), str(root / "s"), df
+
+
+def test_swapped_truncated_garbage_and_stray_chunks_are_found_and_recomputed(ref, tmp_path):
+    spec, out, df = _copy_study(ref, tmp_path)
+    chunk = lambda c: os.path.join(out, f"chunk-{c:06d}.parquet")  # noqa: E731
+    with open(chunk(1), "rb") as fh:
+        second = fh.read()
+    with open(chunk(0), "wb") as fh:
+        fh.write(second)                                         # another chunk's file
+    with open(chunk(2), "r+b") as fh:
+        fh.truncate(os.path.getsize(chunk(2)) // 2)             # a half-written file
+    with open(chunk(3), "wb") as fh:
+        fh.write(b"PAR1 not a parquet file PAR1")               # garbage
+    with open(os.path.join(out, "chunk-000999.parquet"), "wb") as fh:
+        fh.write(second)                                         # a stray file
+    with open(os.path.join(out, ".tmp-host-1-abandoned.parquet"), "wb") as fh:
+        fh.write(b"PAR1 half")                                   # what a killed writer leaves
+    with pytest.raises(study_lib.StudyError, match=r"3 chunk file\(s\).*chunk-000000.parquet \(holds chunk 1, not 0\)"):
+        study_lib.load_results(out)
+    lines = []
+    run = study_lib.run_study(load_spec(spec), out, log=lines.append)
+    assert run.finished and run.chunks_run == 3, lines
+    assert sum("recomputing" in ln for ln in lines) == 3 and any("removed 1 temporary" in ln for ln in lines), lines
+    assert not [f for f in os.listdir(out) if f.startswith(".tmp-")]
+    with pytest.warns(UserWarning, match="ignoring files the layout does not name: chunk-000999.parquet"):
+        got = study_lib.load_results(out)
+    _same_table(got, df)
+
+
+def test_a_second_writer_is_refused_and_a_killed_one_releases_the_folder(ref, tmp_path):
+    spec, out, df = _copy_study(ref, tmp_path)
+    os.unlink(os.path.join(out, "chunk-000000.parquet"))
+    with study_lib.folder.FolderLock(out):
+        with pytest.raises(study_lib.StudyError, match=rf"another 'fuzzy-acs study run' is writing this folder \(pid {os.getpid()} on "):
+            study_lib.run_study(load_spec(spec), out)
+    holder = subprocess.Popen([sys.executable, "-c", "import sys, time; from fuzzy_acs_jax.study import folder; "
+                               "folder.FolderLock(sys.argv[1]).__enter__(); print('held', flush=True); time.sleep(600)",
+                               out], stdout=subprocess.PIPE, text=True)
+    assert holder.stdout.readline().strip() == "held"
+    with pytest.raises(study_lib.StudyError, match=rf"pid {holder.pid} on "):
+        study_lib.run_study(load_spec(spec), out)
+    holder.kill()
+    holder.wait()
+    run = study_lib.run_study(load_spec(spec), out)  # the kernel released the dead holder's lock
+    assert run.finished and run.chunks_run == 1
+    _same_table(study_lib.load_results(out), df)
+
+
+def test_other_code_warns_strict_refuses_and_a_moved_folder_resumes(ref, tmp_path):
+    spec, out, df = _copy_study(ref, tmp_path)  # the copy is a moved folder: other absolute map paths
+    os.unlink(os.path.join(out, "chunk-000001.parquet"))
+    meta_path = os.path.join(out, "study.json")
+    meta = json.load(open(meta_path))
+    meta["runs"][-1]["source_digest"] = "0" * 64
+    with open(meta_path, "w") as fh:
+        json.dump(meta, fh)
+    with pytest.raises(study_lib.StudyError, match="other code.*source_digest.*--strict"):
+        study_lib.run_study(load_spec(spec), out, strict=True)
+    lines = []
+    run = study_lib.run_study(load_spec(spec), out, log=lines.append)
+    assert run.finished and run.chunks_run == 1 and any("source_digest differ" in ln for ln in lines), lines
+    _same_table(study_lib.load_results(out), df)
+    meta = json.load(open(meta_path))
+    assert all(k in meta["runs"][-1] for k in ("git_commit", "source_digest", "versions"))
+
+
+def test_a_corrupt_study_json_names_its_file(ref, tmp_path):
+    spec, out, _ = _copy_study(ref, tmp_path)
+    with open(os.path.join(out, "study.json"), "w") as fh:
+        fh.write("{'name': 1")
+    for call in (lambda: study_lib.load_results(out), lambda: study_lib.run_study(load_spec(spec), out)):
+        with pytest.raises(study_lib.StudyError, match=r"study.json: not valid JSON"):
+            call()

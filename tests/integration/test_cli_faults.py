@@ -1,0 +1,136 @@
+"""Issue 20: bad input refused with one line (exit 2) before any work; the expected faults
+(Ctrl-C, SIGTERM, an OS error) end a command with one line and their exit status; --json -."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from fuzzy_acs_jax import colony, maps
+from fuzzy_acs_jax.cli import commands, main
+from fuzzy_acs_jax.pipeline import Planner, follow
+
+
+def run(capsys, *args):
+    rc = main(list(args))
+    out, err = capsys.readouterr()
+    return rc, out, err
+
+
+def one_line(err):
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "Traceback" not in err, err
+    return lines[0]
+
+
+@pytest.fixture
+def no_work(monkeypatch):
+    def boom(*a, **k):
+        raise AssertionError("did work before rejecting a bad argument")
+    for name in ("plan", "follow", "navigate"):
+        monkeypatch.setattr(commands, name, boom)
+
+
+@pytest.mark.parametrize("args, match", [
+    (("plan", "--param", "n_ants=5"), "--param n_ants: not a colony parameter; set it with --ants"),
+    (("plan", "--param", "seed=1"), "set it with --seed"),
+    (("plan", "--param", "map=1"), "set it with the MAP argument"),
+    (("plan", "--param", "optimal=1"), "set it with --optimal"),
+    (("plan", "--param", "gamma=1"), r"--param gamma: not a colony parameter \(one of: alpha, "),
+    (("follow", "--dt", "100"), r"--dt must be in \(0, 1\] s, got 100"),
+    (("follow", "--dt", "0.9"), "moves the robot 0.27 m per step, past its --lookahead of 0.2 m"),
+    (("follow", "--speed", "5", "--lookahead", "1", "--dt", "0.1"), "beyond the drive's 1 m/s"),
+    (("follow", "--max-omega", "50"), "--max-omega 50 rad/s is beyond the drive's"),
+    (("follow", "--horizon", "5000000"), "--horizon must be <= 1000000"),
+    (("follow", "--waypoints", "plan.json", "--start", "1", "1", "--ants", "4", "--robot-radius", "3"),
+     "--waypoints plan.json fixes the path; --start --robot-radius --ants would plan another"),
+])
+def test_bad_input_is_one_line_and_exit_2_before_any_work(capsys, no_work, tmp_path, args, match):
+    import re
+
+    rc, out, err = run(capsys, *args, "--json", str(tmp_path / "x.json"))
+    assert rc == 2 and out == "" and re.search(match, one_line(err)), err
+    assert os.listdir(tmp_path) == []
+
+
+def test_python_api_names_the_argument():
+    with pytest.raises(TypeError, match="solve params must be a fuzzy_acs_jax.colony.Params, got NoneType"):
+        colony.solve(None, None, None, colony.ColonyConfig())
+    with pytest.raises(TypeError, match=r"follow\(path='plan.json'\).*--waypoints FILE"):
+        follow("plan.json")
+    assert Planner("builtin").builtin  # the study TOML's name for the built-in map
+
+
+def test_16_bit_images_are_read_at_their_bit_depth(tmp_path):
+    from PIL import Image
+
+    grey = np.full((8, 8), 0.3)  # 30 % grey: blocked at the default threshold 0.5, at either depth
+    grey[2:5, 2:5] = 0.9
+    Image.fromarray(np.round(grey * 255).astype(np.uint8)).save(tmp_path / "g8.png")
+    Image.fromarray(np.round(grey * 65535).astype(np.uint16)).save(tmp_path / "g16.png")
+    a, b = maps.load_map(str(tmp_path / "g8.png")), maps.load_map(str(tmp_path / "g16.png"))
+    np.testing.assert_array_equal(a.occupied, b.occupied)
+    assert a.occupied.sum() == 64 - 9
+
+
+def test_json_dash_writes_the_json_to_stdout_and_the_summary_to_stderr(capsys, tmp_path):
+    m = tmp_path / "room.txt"
+    rows = np.zeros((12, 12), int)
+    rows[2:9, 6] = 1
+    m.write_text("\n".join(" ".join(map(str, r)) for r in rows))
+    rc, out, err = run(capsys, "plan", str(m), "--start", "1", "1", "--goal", "10", "10", "--spacing", "1",
+                       "--radius", "3", "--ants", "2", "--iters", "3", "--json", "-")
+    assert rc == 0 and json.loads(out)["success"] and "length" in err
+    assert not os.path.exists("-")
+
+
+def test_a_collision_summary_starts_with_collision():
+    m = maps.builtin_map()
+    res = follow(np.array([[20.0, 30.0], [300.0, 30.0]]), m, allow_collisions=True)  # straight through a wall
+    assert res.collided and res.summary().startswith("COLLISION: ")
+
+
+def _spec(tmp_path):
+    """A study of 200 one-colony chunks (a signal lands mid-run)."""
+    rows = np.zeros((30, 30), int)
+    rows[5:25, 14:16] = 1
+    np.savetxt(tmp_path / "a.txt", rows, fmt="%d")
+    (tmp_path / "spec.toml").write_text(
+        'name = "sig"\npreset = "acs1997"\nseeds = 200\n[config]\nn_iters = 60\nn_ants = 4\n'
+        '[[query]]\nmap = "a.txt"\nstart = [2, 27]\ngoal = [27, 2]\nspacing = 2\nradius = 8\n')
+    return str(tmp_path / "spec.toml")
+
+
+def test_sigint_and_sigterm_end_a_study_with_one_line_and_it_resumes(tmp_path):
+    spec = _spec(tmp_path)
+    env = dict(os.environ)
+    procs = {}
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        out = tmp_path / f"s{int(sig)}"
+        procs[sig] = (out, subprocess.Popen([sys.executable, "-m", "fuzzy_acs_jax.cli", "study", "run", spec,
+                                             "--out", str(out), "--memory-gb", "0.00001", "--quiet"], env=env,
+                                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True))
+    for sig, (out, proc) in procs.items():
+        deadline = time.monotonic() + 240
+        while not list(out.glob("chunk-*.parquet")) and time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.05)
+        proc.send_signal(sig)
+    for sig, (out, proc) in procs.items():
+        stdout, stderr = proc.communicate(timeout=120)
+        assert len(list(out.glob("chunk-*.parquet"))) < 200, "finished before the signal: make the study longer"
+        assert proc.returncode == (130 if sig == signal.SIGINT else 143), stderr
+        word = "interrupted" if sig == signal.SIGINT else "terminated"
+        assert one_line(stderr) == f"fuzzy-acs study run: {word}; rerun the same command to resume"
+        assert not [f for f in os.listdir(out) if f.startswith(".tmp-")]
+    from fuzzy_acs_jax import study as study_lib
+
+    ref = study_lib.run_study(spec, str(tmp_path / "ref"), memory_gb=0.00001)
+    for out, _ in procs.values():
+        again = study_lib.run_study(spec, str(out), memory_gb=0.00001)
+        assert again.finished
+        a, b = study_lib.load_results(str(out)), study_lib.load_results(ref.folder)
+        assert a.drop(columns=["waypoints"]).equals(b.drop(columns=["waypoints"]))
