@@ -1,10 +1,12 @@
 """Checks on the command line's values and outputs, before any work starts."""
 from __future__ import annotations
 
+import dataclasses
 import os
 import sys
 import tempfile
 
+from ..colony import Params
 from ..graph import EXACT_SCALE, segments_feasible
 from ..pipeline.following import _path_and_map, _resolve_contact
 from ..pursuit import DiffDrive
@@ -101,10 +103,6 @@ _NOT_PARAMS = {"n_ants": "--ants", "n_iters": "--iters", "max_steps": "--max-ste
 
 
 def _parse_overrides(items):
-    import dataclasses
-
-    from ..colony import Params
-
     names = [f.name for f in dataclasses.fields(Params)]
     out = {}
     for item in items:

@@ -7,7 +7,9 @@ exit status:
      (a JSON file, if asked for, is written with "success": false and the "reason")
   2  bad input: one line on stderr names the value and the allowed range (the arguments, output
      names and formats included, are checked before anything is computed or written)
-  1  an unexpected internal error (please report it, with the command line)
+  1  an OS error (disk full, read-only folder) or out of memory, in one line; else an unexpected
+     internal error, with its traceback (please report it, with the command line)
+  130, 143  interrupted (Ctrl-C) or terminated (SIGTERM): one line; finished files are complete
 """
 
 _TOP_HELP = """\

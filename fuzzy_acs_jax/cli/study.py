@@ -40,8 +40,7 @@ def _study_run(args, study_lib) -> int:
             jax.config.update("jax_num_cpu_devices", max(args.devices, jax.config.jax_num_cpu_devices))
         except RuntimeError:
             pass
-    study = resolve(spec)  # every check before anything compiles or connects
-    if args.coordinator is not None or args.distributed:
+    if args.coordinator is not None or args.distributed:  # before anything starts JAX's backend
         where = f"the coordinator at {args.coordinator}" if args.coordinator else "the cluster's coordinator"
         me = f" as process {args.process_id} of {args.num_processes}" if args.coordinator else ""
         print(f"fuzzy-acs study run: waiting up to {args.coordinator_timeout} s for {where}{me} "
@@ -50,9 +49,10 @@ def _study_run(args, study_lib) -> int:
             jax.distributed.initialize(args.coordinator, num_processes=args.num_processes,
                                        process_id=args.process_id, initialization_timeout=args.coordinator_timeout)
         except Exception as err:  # jaxlib raises its own runtime error on a timeout
-            raise _UsageError(f"no coordinator answered at {args.coordinator or '(auto-detected)'} within "
+            raise _UsageError(f"could not join the coordinator at {args.coordinator or '(auto-detected)'} within "
                               f"{args.coordinator_timeout} s ({str(err).splitlines()[0][:120]}); start process 0 "
                               "first, check HOST:PORT, or raise --coordinator-timeout") from None
+    study = resolve(spec)  # every check before anything compiles
 
     def log(line):
         print(f"fuzzy-acs study run: warning: {line}", file=sys.stderr)
