@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import os
+import textwrap
 
 import numpy as np
 
@@ -23,6 +24,12 @@ def _plt():
     return plt
 
 
+def map_title(m) -> str:
+    """'<file name>, W x H px at R m/px' for a figure's title."""
+    name = os.path.basename(str(m.source)) if m.source else "map"
+    return f"{name}, {m.width} x {m.height} px at {m.resolution_m:g} m/px"
+
+
 def draw_map(ax, problem):
     """Obstacles (black), their inflation by the robot radius (grey), start and goal."""
     occ = problem.map.occupied
@@ -30,6 +37,8 @@ def draw_map(ax, problem):
     img[problem.inflated & ~occ] = (0.78, 0.78, 0.82)
     img[occ] = (0.0, 0.0, 0.0)
     ax.imshow(img, origin="upper", interpolation="nearest")
+    ax.fill([], [], color="k", label="obstacle")
+    ax.fill([], [], color=(0.78, 0.78, 0.82), label=f"inflated by the robot radius ({float(problem.robot_radius):g} px)")
     ax.plot(*problem.start_xy, "o", color="tab:blue", ms=8, label="start")
     ax.plot(*problem.goal_xy, "*", color="tab:orange", ms=12, label="goal")
     ax.set_xlabel("x (px)")
@@ -109,17 +118,24 @@ def plot_plan(result, path: str | None = None, *, dpi: int = 120):
         draw_pheromone(ax, prob, result.colony.tau)
     if result.optimum is not None and result.optimum.success:
         w = result.optimum.waypoints
-        ax.plot(w[:, 0], w[:, 1], "--", color="tab:green", lw=2, label=f"optimum {result.optimum.length:.2f} px")
-    if result.success:
+        ax.plot(w[:, 0], w[:, 1], "--", color="tab:green", lw=2,
+                label=f"lattice optimum (length) {result.optimum.length:.2f} px")
+    if result.success and result.refined is not None:
+        w = result.lattice_waypoints
+        ax.plot(w[:, 0], w[:, 1], ":", color="tab:red", lw=1.5, label=f"colony's lattice path {result.lattice_length:.2f} px")
+        w = result.waypoints
+        ax.plot(w[:, 0], w[:, 1], "-o", color="tab:red", lw=2, ms=4,
+                label=f"refined ({result.refine}, any-angle) {result.length:.2f} px")
+    elif result.success:
         w = result.waypoints
         ax.plot(w[:, 0], w[:, 1], "-o", color="tab:red", lw=2, ms=4, label=f"best {result.length:.2f} px")
     ax.set_xlim(-0.5, prob.map.width - 0.5)
     ax.set_ylim(prob.map.height - 0.5, -0.5)
-    title = f"{result.preset} preset, seed {result.seed}"
+    title = f"{map_title(prob.map)}\n{result.preset} preset, seed {result.seed}"
     if not result.success:
         title += " - no path"
-    ax.set_title(title)
-    _legend_below(ax, ncol=3)
+    ax.set_title(title, fontsize=10)
+    _legend_below(ax, ncol=2)
 
     col = result.colony
     if col is not None:
@@ -128,17 +144,19 @@ def plot_plan(result, path: str | None = None, *, dpi: int = 120):
         ib = np.where(np.isfinite(col.iter_best_history), col.iter_best_history, np.nan)
         ax2.plot(it, ib, ".", color="0.6", ms=3, label="iteration best")
         ax2.plot(it, best, "-", color="tab:red", lw=2, label="best so far")
-        if result.optimal_length is not None and np.isfinite(result.optimal_length):
-            ax2.axhline(result.optimal_length, color="tab:green", ls="--", label="lattice optimum")
+        what = {"length": "path length (px)", "turn": "turn-aware cost", "clearance": "clearance cost"}[result.config.cost]
+        if result.optimal_cost is not None and np.isfinite(result.optimal_cost):  # the optimum of the plotted cost
+            ax2.axhline(result.optimal_cost, color="tab:green", ls="--", label="lattice optimum of this cost")
         ax2.set_xlabel("iteration")
-        ax2.set_ylabel("path length (px)")
+        ax2.set_ylabel(f"colony's {what}" if result.refined is None else f"colony's lattice {what}")
         ax3 = ax2.twinx()
         ax3.step(it, col.n_paths, where="mid", color="tab:purple", alpha=0.5, lw=1)
         ax3.set_ylabel("distinct ant paths (trails)", color="tab:purple")
         ax3.set_ylim(0, max(int(np.max(col.n_paths)), 1) + 1)
         _legend_below(ax2, ncol=3)
     else:
-        ax2.text(0.5, 0.5, result.reason, ha="center", va="center", wrap=True, transform=ax2.transAxes)
+        ax2.text(0.5, 0.5, textwrap.fill(str(result.reason), 48), ha="center", va="center", transform=ax2.transAxes)
+        ax2.set_axis_off()
     ax2.set_title("convergence")
     fig.tight_layout()
     if path is not None:
@@ -244,8 +262,9 @@ def plot_follow(result, path: str | None = None, *, dpi: int = 120, footprints: 
     ax.plot([], [], "o", mfc="none", color="tab:blue", ms=9, label="footprint")
     _mark_collision(ax, result)
     m = result.metrics
-    ax.set_title(f"pure pursuit: {'reached' if m['reached'] else 'not reached'}"
-                 f"{', COLLISION' if m['collided'] else ''}, lookahead {float(result.params.lookahead_m):.2f} m")
+    ax.set_title(f"{map_title(result.map)}\npure pursuit: {'reached' if m['reached'] else 'not reached'}"
+                 f"{', COLLISION' if m['collided'] else ''}, lookahead {float(result.params.lookahead_m):.2f} m",
+                 fontsize=10)
     _legend_below(ax, ncol=3)
     av = fig.add_subplot(gs[0, 1])
     aw = fig.add_subplot(gs[1, 1], sharex=av)

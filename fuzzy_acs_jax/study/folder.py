@@ -23,6 +23,7 @@ __all__ = ["StudyError", "FolderLock", "study_hash", "chunk_name", "chunk_metada
 
 META_KEY = b"fuzzy_acs"
 LOCK_NAME = ".lock"
+_CHUNK_GLOB = "chunk-*.parquet"
 
 
 class StudyError(ValueError):
@@ -146,7 +147,7 @@ def read_chunks(folder: str, meta: dict, allow_partial: bool):
         warnings.warn(f"{folder}: written before chunk files recorded their study; checking trial ids only",
                       stacklevel=3)
     named = {chunk_name(c) for c in range(n)}
-    stray = sorted(os.path.basename(p) for p in glob.glob(os.path.join(folder, "chunk-*.parquet"))
+    stray = sorted(os.path.basename(p) for p in glob.glob(os.path.join(folder, _CHUNK_GLOB))
                    if os.path.basename(p) not in named)
     if stray:
         warnings.warn(f"{folder}: ignoring files the layout does not name: {', '.join(stray[:5])}", stacklevel=3)

@@ -54,7 +54,7 @@ MOVED = {
     "reference_pursuit_numpy": ("baselines.numpy_pursuit",),
     "refine": ("exact.refine", "exact.visibility", "graph.geometry",),
     "rollout": ("pursuit.rollouts", "pursuit.kinematics", "pursuit.types", "pursuit.controller",),
-    "study": ("study.run", "study.layout", "colony.params", "study.spec", "colony.acs", "util.records",),
+    "study": ("study.run", "study.folder", "study.layout", "colony.params", "study.spec", "colony.acs", "util.records",),
     "study_report": ("study.reporting", "study.sweeps",),
     "study_spec": ("study.spec", "colony.params", "colony.presets", "graph.types", "graph.build", "colony.acs",
                    "maps.resolution", "exact.optimum",),

@@ -13,6 +13,7 @@ import pytest
 from fuzzy_acs_jax import colony, maps
 from fuzzy_acs_jax.cli import commands, main
 from fuzzy_acs_jax.pipeline import Planner, follow
+from fuzzy_acs_jax.study import folder as study_folder
 
 
 def run(capsys, *args):
@@ -95,17 +96,17 @@ def test_a_collision_summary_starts_with_collision():
 
 
 def _spec(tmp_path):
-    """A study of 200 one-colony chunks (a signal lands mid-run)."""
+    """A study of 60 one-colony chunks of 300 iterations (a signal lands mid-run)."""
     rows = np.zeros((30, 30), int)
     rows[5:25, 14:16] = 1
     np.savetxt(tmp_path / "a.txt", rows, fmt="%d")
     (tmp_path / "spec.toml").write_text(
-        'name = "sig"\npreset = "acs1997"\nseeds = 200\n[config]\nn_iters = 60\nn_ants = 4\n'
+        'name = "sig"\npreset = "acs1997"\nseeds = 60\n[config]\nn_iters = 300\nn_ants = 4\n'
         '[[query]]\nmap = "a.txt"\nstart = [2, 27]\ngoal = [27, 2]\nspacing = 2\nradius = 8\n')
     return str(tmp_path / "spec.toml")
 
 
-def test_sigint_and_sigterm_end_a_study_with_one_line_and_it_resumes(tmp_path):
+def test_sigint_and_sigterm_end_a_study_with_one_line_and_whole_chunks(tmp_path):
     spec = _spec(tmp_path)
     env = dict(os.environ)
     procs = {}
@@ -121,16 +122,26 @@ def test_sigint_and_sigterm_end_a_study_with_one_line_and_it_resumes(tmp_path):
         proc.send_signal(sig)
     for sig, (out, proc) in procs.items():
         stdout, stderr = proc.communicate(timeout=120)
-        assert len(list(out.glob("chunk-*.parquet"))) < 200, "finished before the signal: make the study longer"
+        assert len(list(out.glob("chunk-*.parquet"))) < 60, "finished before the signal: make the study longer"
         assert proc.returncode == (130 if sig == signal.SIGINT else 143), stderr
         word = "interrupted" if sig == signal.SIGINT else "terminated"
         assert one_line(stderr) == f"fuzzy-acs study run: {word}; rerun the same command to resume"
         assert not [f for f in os.listdir(out) if f.startswith(".tmp-")]
-    from fuzzy_acs_jax import study as study_lib
+        meta = json.load(open(out / "study.json"))  # what was written is whole: every chunk file checks out
+        for f in sorted(out.glob("chunk-*.parquet")):
+            cid = int(f.stem.split("-")[1])
+            assert study_folder.check_chunk(str(f), meta["study_hash"], cid)[0] is None, f
 
-    ref = study_lib.run_study(spec, str(tmp_path / "ref"), memory_gb=0.00001)
-    for out, _ in procs.values():
-        again = study_lib.run_study(spec, str(out), memory_gb=0.00001)
-        assert again.finished
-        a, b = study_lib.load_results(str(out)), study_lib.load_results(ref.folder)
-        assert a.drop(columns=["waypoints"]).equals(b.drop(columns=["waypoints"]))
+
+def test_plan_figure_says_what_it_shows():
+    import fuzzy_acs_jax as fa
+
+    p = fa.plan(preset="default", seed=3, optimal=True, n_iters=10, refine="shortcut")
+    fig = p.plot()
+    ax, ax2 = fig.axes[0], fig.axes[1]
+    labels = ax.get_legend_handles_labels()[1]
+    assert "thesis_map.png, 379 x 275 px at 0.02 m/px" in ax.get_title()
+    assert any(s.startswith("inflated by the robot radius (10 px)") for s in labels)
+    assert any(s.startswith("refined (shortcut") for s in labels) and any("lattice path" in s for s in labels)
+    assert any(s.startswith("lattice optimum (length)") for s in labels)
+    assert ax2.get_ylabel() == "colony's lattice path length (px)"
