@@ -215,7 +215,7 @@ def main(argv=None) -> int:
                 two_specs(spec, other, root, ref), full_disk(spec, root, ref), signals(spec, root, ref)]
     header = ["fault", "runs", "silently wrong tables", "lost or rerun finished chunks", "tracebacks", "detail"]
     with _results.recorded() as rec:
-        print(f"\n## Faults on `study run` ({args.seeds} one-colony chunks, {args.iters} iterations; the "
+        print(f"## Faults on `study run` ({args.seeds} one-colony chunks, {args.iters} iterations; the "
               f"uninterrupted run took {full_s:.1f} s; all {time.perf_counter() - t_all:.0f} s)\n")
         print(_results.md_table(header, rows))
     _results.write_results("faults", [(None, rec.getvalue())], (header[:5], [r[:5] for r in rows]),
