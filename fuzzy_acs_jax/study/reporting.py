@@ -9,6 +9,7 @@ inf when most of its runs fail; the success column says how often that happened.
 """
 from __future__ import annotations
 
+import os
 import warnings
 from typing import Sequence
 
@@ -39,6 +40,8 @@ def summarize(df, by: Sequence[str] | str | None = None):
         lengths = grp["length"].to_numpy(np.float64)
         ok = grp["success"].to_numpy(bool)
         row = dict(zip(by, key))
+        if "query" in by and "map" not in by:  # the query's map by its file name, beside its number
+            row["map"] = os.path.basename(str(grp["map"].iloc[0]))
         row.update(runs=len(grp), success=float(ok.mean()),
                    median_length=float(np.median(lengths)) if ok.any() else float("inf"))
         opt = grp["optimal_length"].to_numpy(np.float64)
@@ -94,7 +97,8 @@ def plot_report(df, by: Sequence[str] | str | None = None, path: str | None = No
     labels, data, fails = [], [], []
     for key, grp in groups:
         key = key if isinstance(key, tuple) else (key,)
-        labels.append(", ".join(f"{c}={_short(v)}" for c, v in zip(by, key)))
+        labels.append(", ".join(_query_label(grp.iloc[0]) if c == "query" else f"{c}={_short(v)}"
+                                for c, v in zip(by, key)))
         v = grp["gap_percent" if use_gap else "length"].to_numpy(np.float64)
         data.append(v[np.isfinite(v)] if np.isfinite(v).any() else np.array([np.nan]))
         fails.append(int((~grp["success"]).sum()))
@@ -132,6 +136,15 @@ def plot_report(df, by: Sequence[str] | str | None = None, path: str | None = No
         fig.savefig(path, dpi=120, bbox_inches="tight")
         plt.close(fig)
     return fig
+
+
+def _query_label(row) -> str:
+    """'<map file> #<query> (x, y) -> (x, y)': a study query as a reader knows it."""
+    name = os.path.basename(str(row.get("map", ""))) or "map"
+    ends = ""
+    if all(k in row for k in ("start_x", "start_y", "goal_x", "goal_y")):
+        ends = f" ({row['start_x']:g}, {row['start_y']:g}) -> ({row['goal_x']:g}, {row['goal_y']:g})"
+    return f"{name} #{int(row['query'])}{ends}"
 
 
 def _short(v):

@@ -247,8 +247,11 @@ def test_cli_report_table_and_figure(ref, tmp_path, capsys):
     fig = tmp_path / "r.png"
     assert cli.main(["study", "report", out, "--by", "query,q0", "--plot", str(fig)]) == 0
     text = capsys.readouterr().out
-    assert "| query | q0 | runs | success | median_length | median_gap | p90_gap | optimal |" in text
+    assert "| query | q0 | map | runs | success | median_length | median_gap | p90_gap | optimal |" in text
+    assert "| 0 | 0.500 | a.txt |" in text and "| 2 | 0.900 | b.txt |" in text  # groups name their map
     assert text.count("\n| ") == 1 + 6 and fig.stat().st_size > 0
+    labels = [t.get_text() for t in study_lib.plot_report(df, ["query", "q0"]).axes[0].get_yticklabels()]
+    assert "b.txt #1 (2, 15) -> (33, 15), q0=0.5" in labels, labels
     assert cli.main(["study", "report", out, "--by", "nope"]) == 2
 
 
