@@ -11,6 +11,7 @@ Which folder, what a hit gives, the traced programs: docs/design/performance.md,
 from __future__ import annotations
 
 import collections
+import contextlib
 import functools
 import hashlib
 import os
@@ -110,8 +111,39 @@ def enable_compile_cache(path: str | None = None) -> str | None:
         jax.config.update("jax_persistent_cache_min_entry_size_bytes", -1)
         jax.config.update("jax_enable_compilation_cache", True)
         CacheEvents.install()
+        _repair_broken_entries()
         _enabled = folder
         return folder
+
+
+def _repair_broken_entries() -> None:
+    """An entry that fails to load (truncated by a full disk or a kill, or from another jaxlib) is
+    deleted, so the program JAX then compiles is written in its place: JAX itself warns and
+    recompiles, but never overwrites an existing entry, so the warning and the compile would come
+    back on every run. Wraps a private JAX function; on a JAX without it, nothing is repaired."""
+    try:
+        from jax._src import compilation_cache as cc
+    except ImportError:
+        return
+    read = getattr(cc, "get_executable_and_time", None)
+    if read is None or getattr(read, "_repairs", False):
+        return
+
+    @functools.wraps(read)
+    def get(cache_key, *args, **kwargs):
+        try:
+            return read(cache_key, *args, **kwargs)
+        except Exception:
+            backend = kwargs.get("backend", args[1] if len(args) > 1 else None)
+            cache = cc._get_cache(backend) if hasattr(cc, "_get_cache") else None
+            folder = getattr(cache, "path", None)
+            if folder is not None:
+                with contextlib.suppress(OSError):
+                    os.unlink(os.path.join(str(folder), f"{cache_key}-cache"))
+            raise
+
+    get._repairs = True
+    cc.get_executable_and_time = get
 
 
 def enabled_dir() -> str | None:

@@ -67,6 +67,14 @@ def _runs(tmp):
     res = {name: _finish(p, tmp / f"{name}.json") for name, p in procs.items()}
     res["files_after_first"] = _files(cache)
     res["second"] = _finish(_start(m, tmp / "second.json", cases["first"][0]), tmp / "second.json")
+    # a truncated entry (a full disk, a kill): the next run warns once and writes it anew
+    entry = next(os.path.join(d, f) for d, _, fs in os.walk(cache) for f in fs if f.startswith("jit__solve"))
+    size = os.path.getsize(entry)
+    with open(entry, "r+b") as fh:
+        fh.truncate(size // 3)
+    res["broken"] = _finish(_start(m, tmp / "broken.json", cases["first"][0]), tmp / "broken.json")
+    res["repaired_size"] = (os.path.getsize(entry) if os.path.exists(entry) else None, size)
+    res["after"] = _finish(_start(m, tmp / "after.json", cases["first"][0]), tmp / "after.json")
     res["import"] = importer.communicate(timeout=300)[0].split()
     res["tmp"], res["cache"] = tmp, cache
     return res
@@ -85,6 +93,15 @@ def _check_second_run_is_a_cache_hit_with_the_same_path(runs):
     for key in ("import_s", "build_s", "trace_s", "lower_s", "xla_s", "compile_s", "run_s", "total_s", "command_s"):
         assert second["timing"][key] >= 0.0, key
     assert not os.path.exists(runs["tmp"] / "c" / "xdg")  # the named folder, not the default one
+
+
+def _check_a_broken_entry_is_rewritten(runs):
+    broken, stderr = runs["broken"]
+    after, after_err = runs["after"]
+    assert broken["success"] and broken["waypoints"] == runs["first"][0]["waypoints"]
+    assert "Error reading persistent compilation cache entry" in stderr
+    assert runs["repaired_size"][0] is not None and runs["repaired_size"][0] > runs["repaired_size"][1] // 3
+    assert "Error reading" not in after_err and after["timing"]["compile_cache"] == "hit"
 
 
 def _check_off_writes_nothing(runs, name):
@@ -114,6 +131,7 @@ def test_cli_cache_end_to_end(tmp_path):
     """One test (one set of subprocesses, whichever xdist worker runs it)."""
     runs = _runs(tmp_path)
     _check_second_run_is_a_cache_hit_with_the_same_path(runs)
+    _check_a_broken_entry_is_rewritten(runs)
     for name in ("env_off", "flag_off"):
         _check_off_writes_nothing(runs, name)
     _check_unwritable_folder_warns_once_and_runs_without(runs)
