@@ -153,7 +153,22 @@ def _load_waypoints(path):
     res = data.get("resolution_m")
     if res is not None and (isinstance(res, bool) or not isinstance(res, (int, float)) or not 0 < res < float("inf")):
         raise _UsageError(f"--waypoints {path!r}: its resolution_m must be a number > 0 (metres per pixel), got {res!r}")
-    return wp, map_path, contact, res
+    return wp, map_path, contact, res, data.get("preset")
+
+
+#: docs/results/navigation.md: the default preset's paths followed by the MATLAB controller at a
+#: 0.5 m lookahead reached the goal without a collision in 4 % of 75 runs (safe: 64 %)
+COLLIDING_LOOKAHEAD_M = 0.5
+
+
+def _warn_if_it_collides(command: str, preset, lookahead_m: float) -> None:
+    """One warning line when the table says this path and lookahead collide."""
+    if (preset or "default") == "default" and lookahead_m >= COLLIDING_LOOKAHEAD_M:
+        print(f"fuzzy-acs {command}: warning: the default preset's paths run along the inflated obstacles; "
+              f"at a lookahead of {lookahead_m:g} m (>= {COLLIDING_LOOKAHEAD_M:g}) pure pursuit cuts their corners: "
+              "docs/results/navigation.md measured 4 % of such runs reaching the goal without a collision "
+              "(--preset safe: 64 %)",
+              file=sys.stderr)
 
 
 def _check_any_angle(path, m, contact) -> bool:

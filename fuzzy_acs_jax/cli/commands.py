@@ -41,6 +41,7 @@ from .checks import (
     _error,
     _load_waypoints,
     _parse_overrides,
+    _warn_if_it_collides,
 )
 from .parser import CONTACTS, _UsageError, build_parser
 from .progress import _Progress
@@ -146,7 +147,8 @@ def _cmd_follow(args) -> int:
         wp = map_path = res_m = None
         contact = None  # a plan made here is checked with its own convention
         if args.waypoints:
-            wp, map_path, contact, res_m = _load_waypoints(args.waypoints)
+            wp, map_path, contact, res_m, wp_preset = _load_waypoints(args.waypoints)
+            _warn_if_it_collides("follow", wp_preset, args.lookahead)
             if args.contact is not None and args.contact != contact:
                 raise _UsageError(f"--contact {args.contact} but the plan in {args.waypoints} was made with contact "
                                   f"{contact}: leave --contact out to check it with the plan's convention")
@@ -163,6 +165,7 @@ def _cmd_follow(args) -> int:
                     m = with_resolution(maps_lib.builtin_map(), args.resolution or res_m)
                 path = wp
             else:
+                _warn_if_it_collides("follow", args.preset, args.lookahead)
                 m = _load_map_arg(args, args.map)
                 path = _plan_from_args(args, m, False, progress)
                 if not path.success:
@@ -187,6 +190,7 @@ def _cmd_navigate(args) -> int:
         _check_outputs(args)
         params = PursuitParams(lookahead_m=args.lookahead, v_m_s=args.speed, max_omega=args.max_omega,
                                goal_radius_m=args.goal_radius)
+        _warn_if_it_collides("navigate", args.preset, args.lookahead)
         with _Progress("navigate", not args.quiet) as progress:
             m = _load_map_arg(args, args.map)
             progress.stage("planning (building the lattice, compiling and running the colony)")

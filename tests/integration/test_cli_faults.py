@@ -145,3 +145,12 @@ def test_plan_figure_says_what_it_shows():
     assert any(s.startswith("refined (shortcut") for s in labels) and any("lattice path" in s for s in labels)
     assert any(s.startswith("lattice optimum (length)") for s in labels)
     assert ax2.get_ylabel() == "colony's lattice path length (px)"
+
+
+def test_follow_warns_where_the_navigation_table_says_the_default_path_collides(capsys, tmp_path):
+    plan_json = tmp_path / "plan.json"
+    plan_json.write_text(json.dumps({"success": True, "preset": "default", "waypoints": [[50, 50], [80, 60]],
+                                     "problem": {"map": None, "contact": "forbidden"}, "resolution_m": 0.02}))
+    for lookahead, warned in (("0.5", True), ("0.2", False)):
+        rc, out, err = run(capsys, "follow", "--waypoints", str(plan_json), "--lookahead", lookahead, "--quiet")
+        assert rc == 0 and ("warning: the default preset's paths" in err) == warned, err
