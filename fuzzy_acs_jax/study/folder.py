@@ -7,6 +7,7 @@ the chunk files the layout names and nothing else. Design: docs/design/studies.m
 """
 from __future__ import annotations
 
+import contextlib
 import datetime
 import fcntl
 import glob
@@ -108,6 +109,7 @@ class FolderLock:
         self._fd = None
 
     def __enter__(self):
+        self._made = not os.path.isdir(self.folder)
         os.makedirs(self.folder, exist_ok=True)
         fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o666)
         try:
@@ -130,6 +132,11 @@ class FolderLock:
     def __exit__(self, *exc):
         if self._fd is not None:
             os.ftruncate(self._fd, 0)
+            if not os.path.exists(os.path.join(self.folder, "study.json")):  # refused before writing: leave no trace
+                with contextlib.suppress(OSError):
+                    os.unlink(self.path)
+                    if self._made:
+                        os.rmdir(self.folder)
             fcntl.flock(self._fd, fcntl.LOCK_UN)
             os.close(self._fd)
             self._fd = None

@@ -167,6 +167,7 @@ def test_another_spec_is_refused(ref, tmp_path):
     (tmp_path / "x.txt").write_text("mine")
     with pytest.raises(study_lib.StudyError, match="no study.json"):
         study_lib.run_study(other, str(tmp_path))
+    assert sorted(os.listdir(tmp_path)) == ["x.txt"]  # a refusal leaves no lock file behind
 
 
 def test_independent_streams_fold_in_the_trial_id(ref, tmp_path):
