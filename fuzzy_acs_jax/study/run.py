@@ -335,11 +335,9 @@ def _run_locked(study, folder, local, memory_gb, chunk, progress, max_chunks, st
         layout = [dataclasses.replace(b, chunk=sizes[b.index]) for b in layout]
     pid, n_proc = jax.process_index(), jax.process_count()
     started = _now()
-    code = {"git_commit": None, "source_digest": source_digest(), "versions": provenance()["versions"]}
-    digest = study_hash(study.to_json(), _layout_json(layout))
+    prov = provenance()
+    code = {"git_commit": prov["git_commit"], "source_digest": source_digest(), "versions": prov["versions"]}
     if pid == 0:
-        prov = provenance()
-        code["git_commit"] = prov["git_commit"]
         if meta is not None:
             _check_same_code(folder, meta, code, strict, log)
             stale = remove_stale_temps(folder)
@@ -350,7 +348,9 @@ def _run_locked(study, folder, local, memory_gb, chunk, progress, max_chunks, st
         base.update({"versions": prov["versions"], "devices": prov["devices"], "platform": prov["platform"],
                      "git_commit": prov["git_commit"], "source_digest": code["source_digest"], "host": prov["host"],
                      "compiles": None, "layout": _layout_json(layout),
-                     "study_hash": digest if meta is None or meta.get("study_hash") else None})
+                     # a folder keeps the hash it was made with (None: made before chunks recorded it)
+                     "study_hash": study_hash(study.to_json(), _layout_json(layout)) if meta is None
+                     else meta.get("study_hash")})
         write_json_atomic(os.path.join(folder, "study.json"), base)
         for old in glob.glob(os.path.join(folder, "runs", "process-*.json")):
             os.unlink(old)  # earlier calls' records live on in study.json's "runs"
@@ -389,7 +389,7 @@ def _run_locked(study, folder, local, memory_gb, chunk, progress, max_chunks, st
             runner.drop(b)  # chunks come in bucket order: this bucket is done here
     bar(0, None, total)
     wall = time.perf_counter() - t0
-    record = {"process": pid, "of": n_proc, "host": provenance()["host"], "devices": [str(d) for d in local],
+    record = {"process": pid, "of": n_proc, "host": prov["host"], "devices": [str(d) for d in local],
               "started": started, "ended": _now(), "chunks_run": len(todo), "colonies": done,
               "compiles": runner.compiles, "compile_s": round(runner.compile_s, 3), "wall_s": round(wall, 3), **code}
     write_json_atomic(os.path.join(folder, "runs", f"process-{pid:04d}.json"), record)
