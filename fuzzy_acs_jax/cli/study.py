@@ -45,6 +45,8 @@ def _study_run(args, study_lib) -> int:
         me = f" as process {args.process_id} of {args.num_processes}" if args.coordinator else ""
         print(f"fuzzy-acs study run: waiting up to {args.coordinator_timeout} s for {where}{me} "
               "(--coordinator-timeout)", file=sys.stderr, flush=True)
+        if args.coordinator is not None and args.process_id != 0:
+            _wait_for_coordinator(args.coordinator, args.coordinator_timeout)
         try:
             jax.distributed.initialize(args.coordinator, num_processes=args.num_processes,
                                        process_id=args.process_id, initialization_timeout=args.coordinator_timeout)
@@ -65,6 +67,27 @@ def _study_run(args, study_lib) -> int:
               f"in {res.wall_s:.1f} s, {res.compiles} compiles ({res.compile_s:.1f} s); "
               f"{res.chunks_skipped} chunks were already done -> {res.folder}")
     return 0
+
+
+def _wait_for_coordinator(address: str, timeout_s: int) -> None:
+    """Polls HOST:PORT until it accepts a connection: XLA's own wait ends a process that never
+    reaches its coordinator by aborting it (a C++ stack trace), not with an error Python can catch."""
+    import socket
+    import time
+
+    host, _, port = address.rpartition(":")
+    if not host or not port.isdigit():
+        raise _UsageError(f"--coordinator must be HOST:PORT, got {address!r}")
+    deadline = time.monotonic() + timeout_s
+    while True:
+        try:
+            with socket.create_connection((host, int(port)), timeout=1.0):
+                return
+        except OSError as err:
+            if time.monotonic() >= deadline:
+                raise _UsageError(f"no coordinator answered at {address} within {timeout_s} s ({err.strerror or err}); "
+                                  "start process 0 first, check HOST:PORT, or raise --coordinator-timeout") from None
+            time.sleep(0.2)
 
 
 def _study_report(args, study_lib) -> int:

@@ -154,3 +154,15 @@ def test_follow_warns_where_the_navigation_table_says_the_default_path_collides(
     for lookahead, warned in (("0.5", True), ("0.2", False)):
         rc, out, err = run(capsys, "follow", "--waypoints", str(plan_json), "--lookahead", lookahead, "--quiet")
         assert rc == 0 and ("warning: the default preset's paths" in err) == warned, err
+
+
+def test_a_process_without_its_coordinator_gives_up_with_one_line(tmp_path):
+    spec = _spec(tmp_path)
+    t0 = time.monotonic()
+    proc = subprocess.run([sys.executable, "-m", "fuzzy_acs_jax.cli", "study", "run", spec, "--out", str(tmp_path / "o"),
+                           "--coordinator", "localhost:1", "--num-processes", "2", "--process-id", "1",
+                           "--coordinator-timeout", "1"], capture_output=True, text=True, timeout=120)
+    lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
+    assert proc.returncode == 2 and len(lines) == 2 and "Traceback" not in proc.stderr, proc.stderr
+    assert lines[0].startswith("fuzzy-acs study run: waiting up to 1 s for the coordinator at localhost:1")
+    assert "no coordinator answered at localhost:1 within 1 s" in lines[1] and time.monotonic() - t0 < 60
