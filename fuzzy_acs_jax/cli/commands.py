@@ -139,8 +139,7 @@ def _cmd_follow(args) -> int:
         _check_follow_numbers(args)
         if not args.waypoints:
             _check_planning(args)
-        elif _planning_flags_given(args):
-            given = " ".join(_planning_flags_given(args))
+        elif given := " ".join(_planning_flags_given(args)):
             raise _UsageError(f"--waypoints {args.waypoints} fixes the path; {given} would plan another: "
                               "leave them out, or plan with them (without --waypoints)")
         _check_outputs(args)

@@ -54,21 +54,23 @@ def chunk_metadata(digest: str, cid: int, trials) -> dict:
     return {META_KEY: json.dumps(body).encode()}
 
 
-def check_chunk(path: str, digest: str | None, cid: int, trials=None) -> tuple[str | None, np.ndarray | None]:
-    """(why the file is not chunk ``cid`` of the study ``digest``, or None; its trial ids).
+def check_chunk(path: str, digest: str | None, cid: int, trials=None,
+                columns=("trial",)) -> tuple[str | None, object]:
+    """(why the file is not chunk ``cid`` of the study ``digest``, or None; the table it read).
 
-    Reads the footer and the ``trial`` column only. ``trials``: the ids the chunk must hold (None:
-    those its metadata names). A file without the metadata (written before it existed, or
-    ``digest`` None) is checked by its trial ids alone.
+    One read of the file: ``columns`` (default the ``trial`` column alone; None for all) and the
+    key-value metadata, which pyarrow keeps in the table's schema. ``trials``: the ids the chunk
+    must hold (None: those its metadata names). A file without the metadata (written before it
+    existed, or ``digest`` None) is checked by its trial ids alone.
     """
     import pyarrow.parquet as pq
 
     try:
-        md = pq.read_metadata(path)
-        got = pq.read_table(path, columns=["trial"]).column("trial").to_numpy()
-    except Exception as err:  # pyarrow raises ArrowInvalid, OSError, ... on a broken file
+        table = pq.read_table(path, columns=None if columns is None else list(columns))
+        got = table.column("trial").to_numpy()
+    except Exception as err:  # pyarrow raises ArrowInvalid, OSError, KeyError, ... on a broken file
         return f"unreadable ({type(err).__name__}: {str(err)[:120]})", None
-    raw = (md.metadata or {}).get(META_KEY)
+    raw = (table.schema.metadata or {}).get(META_KEY)
     if raw is not None:
         try:
             meta = json.loads(raw)
@@ -82,7 +84,7 @@ def check_chunk(path: str, digest: str | None, cid: int, trials=None) -> tuple[s
             trials = meta.get("trials", [])
     if trials is not None and (len(got) != len(trials) or not np.array_equal(np.sort(got), np.sort(trials))):
         return f"holds {len(got)} rows, not the chunk's {len(trials)} trials", None
-    return None, got
+    return None, table
 
 
 def remove_stale_temps(folder: str) -> list[str]:
@@ -146,8 +148,6 @@ class FolderLock:
 def read_chunks(folder: str, meta: dict, allow_partial: bool):
     """The pyarrow tables of the chunk files the layout names, checked; refuses (StudyError) or,
     with ``allow_partial``, warns about missing or bad ones, naming them."""
-    import pyarrow.parquet as pq
-
     n = meta["layout"]["n_chunks"]
     digest = meta.get("study_hash")
     if digest is None:
@@ -164,12 +164,12 @@ def read_chunks(folder: str, meta: dict, allow_partial: bool):
         if not os.path.exists(path):
             missing.append(chunk_name(cid))
             continue
-        why, trials = check_chunk(path, digest, cid)
+        why, table = check_chunk(path, digest, cid, columns=None)
         if why is not None:
             bad.append(f"{chunk_name(cid)} ({why})")
             continue
-        tables.append(pq.read_table(path))
-        seen.append(trials)
+        tables.append(table)
+        seen.append(table.column("trial").to_numpy())
     ids = np.concatenate(seen) if seen else np.zeros(0, np.int64)
     uniq, counts = np.unique(ids, return_counts=True)
     dup = uniq[counts > 1]
