@@ -15,10 +15,13 @@ thesis's), and every pipeline:
   (:mod:`fuzzy_acs_jax.pipeline.closed_loop`, MATLAB's 0.5 m lookahead inside);
 
 each path followed by the 40 cm thesis robot (``DiffDrive()``) at MATLAB's controllerPurePursuit
-lookahead of 0.5 m (0.3 m/s, ``closed_loop.MATLAB_PURSUIT``) and at the controller tuned for that
-path by gradient (:func:`fuzzy_acs_jax.pursuit.tuning.tune`, unless ``--no-tuned``).
+lookahead of 0.5 m (0.3 m/s, ``closed_loop.MATLAB_PURSUIT``), with ``navigate``'s fixed regulated
+controller (``pursuit.NAVIGATE_PURSUIT``, chosen by ``experiments/navigate_controller.py`` on query
+seed 1) and at the controller tuned for that path by gradient
+(:func:`fuzzy_acs_jax.pursuit.tuning.tune`, unless ``--no-tuned``).
 
-Every colony plans for the robot that drives: robot radius 20 cm in the map's resolution. The
+Every colony plans for the robot that drives, as ``navigate`` does: robot radius 20 cm in the map's
+resolution plus half a pixel (``pipeline.planning_radius_px``). The
 colonies of one map and pipeline share one program: the query graphs are padded to one bucket
 (``graph.pad_graph``) and the waypoint cap is the largest of the map's queries' preset caps
 (the presets' own rule per query would compile once per query); seeds run as one batched call.
@@ -56,7 +59,8 @@ from fuzzy_acs_jax import pipeline as CL
 from fuzzy_acs_jax.colony import get_preset, make_solver
 from fuzzy_acs_jax.exact import optimal_path
 from fuzzy_acs_jax.graph import bucket_shape, graph_shape, pad_graph
-from fuzzy_acs_jax.pursuit import PursuitConfig, horizon_for, pad_path, rollout_batch
+from fuzzy_acs_jax.pipeline import planning_radius_px
+from fuzzy_acs_jax.pursuit import NAVIGATE_PURSUIT, PursuitConfig, horizon_for, pad_path, rollout_batch
 from fuzzy_acs_jax.util import versions
 from fuzzy_acs_jax.util.records import write_atomic
 
@@ -116,7 +120,7 @@ def navigation_queries(m: maps.OccupancyMap, n: int, seed: int, spacing: int, ra
     """n far queries whose endpoints the robot fits on and which its move graph joins:
     ``pool`` random pairs of free pixels of the inflated map (``numpy.random.default_rng(seed)``),
     kept when the exact optimum exists, the n farthest apart. [((sx, sy), (gx, gy)), ...]"""
-    r_px = float(ROBOT.footprint_radius_m) / m.resolution_m
+    r_px = planning_radius_px(ROBOT, m.resolution_m)
     free = np.argwhere(~maps.inflate(m.occupied, r_px + 1.0))
     rng = np.random.default_rng(seed)
     pairs = rng.integers(0, len(free), size=(pool, 2))
@@ -142,9 +146,9 @@ def pipeline_call(pipe, config, cap, probs, keys, dist, res):
     return lambda g, params: solver(g, params, keys)
 
 
-def plan_case(case, m, queries, seeds, n_iters):
+def plan_case(case, m, queries, seeds, n_iters, pipelines=PIPELINES):
     """Every pipeline's colonies on one map -> a list of run dicts (path in px or None)."""
-    r_px = float(ROBOT.footprint_radius_m) / m.resolution_m
+    r_px = planning_radius_px(ROBOT, m.resolution_m)  # as navigate plans
     probs = [build_problem(m, s, g, spacing=case.spacing, radius=case.radius, robot_radius=r_px) for s, g in queries]
     opt = [optimal_path(p).length for p in probs]
     shape = bucket_shape([graph_shape(p.graph) for p in probs])
@@ -153,7 +157,7 @@ def plan_case(case, m, queries, seeds, n_iters):
     dist = jnp.asarray(maps.distance_field_px(m.occupied), jnp.float32)
     res = jnp.float32(m.resolution_m)
     runs, timing = [], {}
-    for pipe in PIPELINES:
+    for pipe in pipelines:
         base = "safe" if pipe == "closed-loop" else pipe
         pres = [get_preset(base, p) for p in probs]
         cap = max(pr.config.max_steps for pr in pres)
@@ -191,7 +195,7 @@ def follow_runs(m, runs, params, regulated: bool):
     res = m.resolution_m
     wp, n, start = _padded(m, planned)
     slowest = dataclasses.replace(params, v_m_s=float(np.min(params.v_m_s)))
-    horizon = max(horizon_for(r["path"], res, slowest, 0.1) for r in planned)
+    horizon = max(horizon_for(r["path"], res, slowest, 0.1, regulated) for r in planned)
     cfg = PursuitConfig(horizon=horizon, dt=0.1, regulated=regulated, max_waypoints=wp.shape[1])
     dist = jnp.asarray(maps.distance_field_px(m.occupied), jnp.float32)
     traj, met = jax.device_get(rollout_batch(wp, n, start, params, ROBOT, cfg, dist, jnp.float32(res)))
@@ -267,6 +271,10 @@ def bench_closed_loop(repeats=3):
     return best, pre.config, runs[0].timing["compile_s"]
 
 
+#: the controller whose trajectories the figure draws
+FIGURE_CONTROLLER = "navigate"
+
+
 def figure(rows, m, path):
     import matplotlib
 
@@ -277,7 +285,7 @@ def figure(rows, m, path):
     for ax, pipe in zip(axes, PIPELINES):
         ax.imshow(m.occupied, cmap="Greys", origin="upper")
         for r in rows:
-            if r["pipeline"] != pipe or r["controller"] != "MATLAB 0.5 m" or not r["planned"]:
+            if r["pipeline"] != pipe or r["controller"] != FIGURE_CONTROLLER or not r["planned"]:
                 continue
             ax.plot(r["path"][:, 0], r["path"][:, 1], "--", color="tab:blue", lw=1)
             tr = r["trajectory"]
@@ -286,8 +294,8 @@ def figure(rows, m, path):
         ax.set_title(pipe)
         ax.set_xticks([])
         ax.set_yticks([])
-    fig.suptitle("built-in map, thesis query, every seed: planned (dashed) and driven at 0.5 m lookahead "
-                 "(green: clean, red: collided)", fontsize=9)
+    fig.suptitle("built-in map (379 x 275 px, 2 cm/px), thesis query, every seed: planned (dashed) and driven "
+                 "with navigate's controller NAVIGATE_PURSUIT (green: clean, red: collided)", fontsize=9)
     fig.tight_layout()
     write_atomic(path, lambda tmp: fig.savefig(tmp, dpi=110, format="png"), suffix=".png")
     plt.close(fig)
@@ -296,7 +304,7 @@ def figure(rows, m, path):
 def run_cases(cases, args, seeds, n_q, n_iters, results):
     """Plans and follows on every map: (rows, wall times per map); the figure of the built-in map's
     thesis query goes to ``results`` (when not None)."""
-    controllers = ["MATLAB 0.5 m"] + ([] if args.no_tuned else ["tuned"])
+    controllers = ["MATLAB 0.5 m", "navigate"] + ([] if args.no_tuned else ["tuned"])
     rows, times = [], {}
     for case in cases:
         m = load(case)
@@ -306,10 +314,10 @@ def run_cases(cases, args, seeds, n_q, n_iters, results):
         print(f"{case.name}: {len(qs)} queries, planning ...", flush=True)
         runs, times[case.name] = plan_case(case, m, qs, seeds, n_iters)
         for ctrl in controllers:
-            params = CL.MATLAB_PURSUIT
+            params = NAVIGATE_PURSUIT if ctrl == "navigate" else CL.MATLAB_PURSUIT
             if ctrl == "tuned":
                 params, times[case.name]["tuning"] = tuned_params(m, runs)
-            followed = iter(follow_runs(m, runs, params, regulated=ctrl == "tuned"))
+            followed = iter(follow_runs(m, runs, params, regulated=ctrl != "MATLAB 0.5 m"))
             for r in runs:
                 f = next(followed) if r["planned"] else dict(reached=False, collided=False, time_s=math.nan,
                                                              clearance_m=math.nan, trajectory=None)
@@ -360,7 +368,8 @@ def headline(by_pipe):
     controller and the tuned one; and the planned length's price."""
     clean = {(r["pipeline"], r["controller"]): r for r in by_pipe}
     ctrls = list(dict.fromkeys(r["controller"] for r in by_pipe))
-    names = {"MATLAB 0.5 m": "MATLAB controller, 0.5 m lookahead", "tuned": "tuned controller"}
+    names = {"MATLAB 0.5 m": "MATLAB controller, 0.5 m lookahead", "navigate": "NAVIGATE_PURSUIT (fixed, regulated)",
+             "tuned": "tuned controller"}
     return (["pipeline"] + [names.get(c, c) for c in ctrls] + ["median length above optimum %"],
             [[p] + [_fmt(clean[(p, c)]["clean"], ".1f") if (p, c) in clean else "-" for c in ctrls]
              + [_fmt(clean[(p, ctrls[0])]["price"], ".2f") if (p, ctrls[0]) in clean else "-"]
@@ -388,7 +397,7 @@ def main(argv=None):
     out, by_pipe = report(rows, times, args, cases, seeds, n_q, wall, bench)
     print(out)
     files = ("Files beside this page: `navigation_trajectories.png` (the built-in map's thesis query, every "
-             "pipeline, MATLAB's controller) and `navigation_runs.csv` (every run).\n\n"
+             "pipeline, navigate's controller) and `navigation_runs.csv` (every run).\n\n"
              "![navigation_trajectories.png](navigation_trajectories.png)")
     _results.write_results("navigation", [(None, out), ("Files", files)], headline(by_pipe),
                            title="Navigation: plan, then follow", folder=results, script=__file__, argv=argv)

@@ -9,8 +9,8 @@ import tempfile
 from ..colony import Params
 from ..graph import EXACT_SCALE, segments_feasible
 from ..pipeline.following import _path_and_map, _resolve_contact
-from ..pursuit import DiffDrive
-from .parser import CONTACTS, PLOT_FORMATS, _UsageError
+from ..pursuit import DiffDrive, PursuitParams
+from .parser import CONTACTS, CONTROLLERS, PLOT_FORMATS, _UsageError
 
 
 # ----------------------------------------------------------------------------------------------
@@ -63,8 +63,30 @@ def _check_outputs(args) -> None:
 MAX_HORIZON = 1_000_000
 
 
+#: the controller flags and the PursuitParams field each replaces
+_CONTROLLER_FLAGS = (("lookahead", "lookahead_m"), ("speed", "v_m_s"), ("max_omega", "max_omega"),
+                     ("goal_radius", "goal_radius_m"))
+
+
+def _controller(args) -> PursuitParams:
+    """The --controller's settings with the flags given in place of their numbers (after
+    :func:`_check_follow_numbers`)."""
+    return dataclasses.replace(CONTROLLERS[args.controller],
+                               **{field: getattr(args, flag) for flag, field in _CONTROLLER_FLAGS})
+
+
 def _check_follow_numbers(args) -> None:
-    """The controller's and the rollout's numbers, against the default drive (DiffDrive())."""
+    """The controller's and the rollout's numbers, against the default drive (DiffDrive()); the
+    controller flags not given (None) are first filled with the --controller's values."""
+    for flag, field in _CONTROLLER_FLAGS:
+        if getattr(args, flag) is None:
+            setattr(args, flag, float(getattr(CONTROLLERS[args.controller], field)))
+    if args.controller == "tuned" and (args.mode, args.integrator) != ("matlab", "exact"):
+        raise _UsageError(f"--controller tuned tunes for --mode matlab and --integrator exact, got --mode {args.mode} "
+                          f"--integrator {args.integrator}: leave them out, or use --controller regulated")
+    if args.controller == "tuned" and getattr(args, "closed_loop", False):
+        raise _UsageError("--controller tuned with --closed-loop: the colony would drive the untuned controller; "
+                          "choose one")
     for name, v in (("--lookahead", args.lookahead), ("--speed", args.speed), ("--max-omega", args.max_omega),
                     ("--goal-radius", args.goal_radius), ("--dt", args.dt)):
         if not (v > 0 and v != float("inf")):
@@ -157,7 +179,7 @@ def _load_waypoints(path):
 
 
 #: docs/results/navigation.md: the default preset's paths followed by the MATLAB controller at a
-#: 0.5 m lookahead reached the goal without a collision in 4 % of 75 runs (safe: 64 %)
+#: 0.5 m lookahead reached the goal without a collision in 15 % of 75 runs (safe: 75 %)
 COLLIDING_LOOKAHEAD_M = 0.5
 
 
@@ -166,8 +188,8 @@ def _warn_if_it_collides(command: str, preset, lookahead_m: float) -> None:
     if (preset or "default") == "default" and lookahead_m >= COLLIDING_LOOKAHEAD_M:
         print(f"fuzzy-acs {command}: warning: the default preset's paths run along the inflated obstacles; "
               f"at a lookahead of {lookahead_m:g} m (>= {COLLIDING_LOOKAHEAD_M:g}) pure pursuit cuts their corners: "
-              "docs/results/navigation.md measured 4 % of such runs reaching the goal without a collision "
-              "(--preset safe: 64 %)",
+              "docs/results/navigation.md measured 15 % of such runs reaching the goal without a collision "
+              "(--preset safe: 75 %)",
               file=sys.stderr)
 
 

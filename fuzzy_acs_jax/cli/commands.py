@@ -30,14 +30,16 @@ import fuzzy_acs_jax as pkg
 from .. import maps as maps_lib
 from ..graph import ProblemError
 from ..maps import with_resolution
-from ..pipeline import follow, navigate, plan
-from ..pursuit import DiffDrive, PursuitParams
+from ..pipeline import PlanResult, follow, navigate, plan
+from ..pursuit import DiffDrive
+from ..pursuit.tuning import tune_for_path
 from ..util import compile_cache
 from .checks import (
     _check_any_angle,
     _check_follow_numbers,
     _check_outputs,
     _check_planning,
+    _controller,
     _error,
     _load_waypoints,
     _parse_overrides,
@@ -151,8 +153,7 @@ def _cmd_follow(args) -> int:
             if args.contact is not None and args.contact != contact:
                 raise _UsageError(f"--contact {args.contact} but the plan in {args.waypoints} was made with contact "
                                   f"{contact}: leave --contact out to check it with the plan's convention")
-        params = PursuitParams(lookahead_m=args.lookahead, v_m_s=args.speed, max_omega=args.max_omega,
-                               goal_radius_m=args.goal_radius)
+        params = _controller(args)
         with _Progress("follow", not args.quiet) as progress:
             if wp is not None:
                 if args.map is None and map_path and not os.path.exists(map_path):
@@ -173,9 +174,14 @@ def _cmd_follow(args) -> int:
                     return 0
                 m = path.problem.map  # at --resolution
             allow = args.allow_collisions or _check_any_angle(path, m, contact)
+            if args.controller == "tuned":
+                progress.stage("tuning the controller for the path (compiling and running Adam)")
+                params = tune_for_path(path.waypoints if isinstance(path, PlanResult) else path, m, init=params,
+                                       dt=args.dt)
             progress.stage("following the path (compiling and running the rollout)")
             res = follow(path, m, params=params, dt=args.dt, horizon=args.horizon, mode=args.mode,
-                         integrator=args.integrator, allow_collisions=allow, contact=contact)
+                         integrator=args.integrator, regulated=args.controller != "pure", allow_collisions=allow,
+                         contact=contact)
     except (_UsageError, maps_lib.MapError, ProblemError, ValueError) as err:
         return _error("follow", err)
     return _emit(res, args, "follow")
@@ -187,14 +193,14 @@ def _cmd_navigate(args) -> int:
         _check_follow_numbers(args)
         _check_planning(args)
         _check_outputs(args)
-        params = PursuitParams(lookahead_m=args.lookahead, v_m_s=args.speed, max_omega=args.max_omega,
-                               goal_radius_m=args.goal_radius)
+        params = _controller(args)
         _warn_if_it_collides("navigate", args.preset, args.lookahead)
         with _Progress("navigate", not args.quiet) as progress:
             m = _load_map_arg(args, args.map)
             progress.stage("planning (building the lattice, compiling and running the colony)")
             res = navigate(m, args.start, args.goal, robot=DiffDrive(), pursuit=params, dt=args.dt,
                            horizon=args.horizon, mode=args.mode, integrator=args.integrator,
+                           regulated=args.controller != "pure", tune=args.controller == "tuned",
                            allow_collisions=args.allow_collisions, optimal=args.optimal,
                            closed_loop=args.closed_loop, **_planning_kwargs(args, progress))
     except (_UsageError, maps_lib.MapError, ProblemError, ValueError) as err:

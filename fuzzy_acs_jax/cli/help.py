@@ -63,12 +63,14 @@ is given.
 """
 
 _NAVIGATE_HELP = """\
-Plan a path (as 'fuzzy-acs plan' does, same options; --refine to shorten it any-angle), then
-drive the thesis's differential-drive robot (40 cm diameter) along it with pure pursuit (as
-'fuzzy-acs follow' does, same options), and report the verdict.
+Plan a path (as 'fuzzy-acs plan' does, same options, but --preset safe by default; --refine to
+shorten it any-angle), then drive the thesis's differential-drive robot (40 cm diameter) along
+it (as 'fuzzy-acs follow' does, same options, but --controller regulated by default: the fixed
+Regulated Pure Pursuit setting that reached the goal without a collision in every measured run,
+docs/results/navigation.md), and report the verdict.
 
 The robot planned for is the robot that drives: by default the obstacles are inflated by its
-20 cm footprint radius in the map's resolution on every map (plan alone uses 0 px on MovingAI
+20 cm footprint radius in the map's resolution plus half a pixel on every map (plan alone uses 0 px on MovingAI
 and matrix maps); --robot-radius PX overrides the planning radius only (a path planned for a
 smaller radius than the footprint's is checked against the footprint: an error naming the segment
 unless --allow-collisions, which then drives it and reports any collision).

@@ -8,6 +8,7 @@ from .. import __version__
 from ..colony import COSTS, PRESETS
 from ..graph import NODE_CHOICES
 from ..pipeline import PLAN_DEFAULTS
+from ..pursuit import NAVIGATE_PURSUIT, THESIS_PURSUIT
 from ..util import help_text
 from .help import (
     _EXIT_CODES,
@@ -20,7 +21,12 @@ from .help import (
     _TOP_HELP,
 )
 
-__all__ = ["build_parser", "MAX_STEPS_LIMIT", "PLOT_FORMATS", "CONTACTS", "REFINE_CHOICES"]
+__all__ = ["build_parser", "CONTROLLERS", "MAX_STEPS_LIMIT", "PLOT_FORMATS", "CONTACTS", "REFINE_CHOICES"]
+
+#: ``--controller``: the named settings the follower starts from (the flags given replace their
+#: fields). pure: the thesis's plain pure pursuit; regulated: ``NAVIGATE_PURSUIT``; tuned: that,
+#: then tuned for the path by gradient.
+CONTROLLERS = {"pure": THESIS_PURSUIT, "regulated": NAVIGATE_PURSUIT, "tuned": NAVIGATE_PURSUIT}
 
 
 #: The largest ``--max-steps`` the command line accepts. A walk without revisits never needs more
@@ -121,7 +127,7 @@ def _version() -> str:
 _D = PLAN_DEFAULTS
 
 
-def _add_planning_args(p):
+def _add_planning_args(p, preset: str = _D["preset"]):
     p.add_argument("map", nargs="?", metavar="MAP", help="map file (default: the built-in 379 x 275 px thesis-like map)")
     p.add_argument("--start", nargs=2, type=int, metavar=("X", "Y"),
                    help="start pixel, x = column, y = row (default on the built-in map: 50 50)")
@@ -173,8 +179,9 @@ def _add_planning_args(p):
     p.add_argument("--threshold", type=_fraction("--threshold"), default=0.5,
                    help="image maps only (PNG/PGM/BMP; ignored for YAML, .map and matrix maps): a pixel darker "
                         "than this fraction of white is an obstacle, in (0, 1] (default 0.5)")
-    p.add_argument("--preset", default=_D["preset"], choices=PRESETS,
-                   help="named settings (default: default; safe: the default under the clearance cost)")
+    p.add_argument("--preset", default=preset, choices=PRESETS,
+                   help=f"named settings (default: {preset}; safe: the default under the clearance cost, paths that "
+                        "keep off the obstacles)")
     p.add_argument("--ants", type=_positive_int("--ants"), help="ants per iteration, >= 1 (preset: 10)")
     p.add_argument("--iters", type=_positive_int("--iters"), help="iterations, >= 1 (preset: 100)")
     p.add_argument("--max-steps", type=_int_in("--max-steps", 1, MAX_STEPS_LIMIT,
@@ -214,14 +221,30 @@ def _cache_epilog(epilog: str) -> str:
     return epilog + "\n" + help_text()
 
 
-def _add_follow_args(p):
-    """The pure pursuit and rollout options 'follow' and 'navigate' share (metres, seconds, radians)."""
-    p.add_argument("--lookahead", type=_number("--lookahead"), default=0.2, help="lookahead distance in m, > 0 (default 0.2)")
-    p.add_argument("--speed", type=_number("--speed"), default=0.3, help="linear speed in m/s, > 0 (default 0.3)")
-    p.add_argument("--max-omega", type=_number("--max-omega"), default=2.0,
-                   help="angular speed limit in rad/s, > 0 (default 2)")
-    p.add_argument("--goal-radius", type=_number("--goal-radius"), default=0.1,
-                   help="stop within this distance of the goal, m, > 0 (default 0.1)")
+def _controller_default(field: str, unit: str) -> str:
+    return (f"default: the --controller's, pure {float(getattr(THESIS_PURSUIT, field)):g}, regulated and tuned "
+            f"{float(getattr(NAVIGATE_PURSUIT, field)):g} {unit}")
+
+
+def _add_follow_args(p, controller: str):
+    """The pure pursuit and rollout options 'follow' and 'navigate' share (metres, seconds, radians);
+    ``controller`` is the command's default --controller."""
+    n = NAVIGATE_PURSUIT
+    p.add_argument("--controller", choices=tuple(CONTROLLERS), default=controller,
+                   help="pure: the thesis's pure pursuit (0.2 m lookahead, 0.3 m/s); regulated: the fixed Regulated "
+                        f"Pure Pursuit setting NAVIGATE_PURSUIT ({float(n.lookahead_m):g} m lookahead + "
+                        f"{float(n.lookahead_gain_s):g} s x speed, {float(n.v_m_s):g} m/s, slowing on turns tighter "
+                        f"than {float(n.curvature_slowdown_radius_m):g} m; docs/results/navigate_controller.md); "
+                        "tuned: that setting tuned for the path by gradient first (seconds more). The flags below "
+                        f"replace its numbers (default {controller})")
+    p.add_argument("--lookahead", type=_number("--lookahead"),
+                   help=f"lookahead distance in m, > 0 ({_controller_default('lookahead_m', 'm')})")
+    p.add_argument("--speed", type=_number("--speed"), help=f"linear speed in m/s, > 0 "
+                   f"({_controller_default('v_m_s', 'm/s')})")
+    p.add_argument("--max-omega", type=_number("--max-omega"),
+                   help=f"angular speed limit in rad/s, > 0 ({_controller_default('max_omega', 'rad/s')})")
+    p.add_argument("--goal-radius", type=_number("--goal-radius"),
+                   help=f"stop within this distance of the goal, m, > 0 ({_controller_default('goal_radius_m', 'm')})")
     p.add_argument("--dt", type=_number("--dt"), default=0.1, help="time step in s, > 0 (default 0.1, MATLAB's)")
     p.add_argument("--horizon", type=_positive_int("--horizon"),
                    help="steps, >= 1 (default: three times the path's driving time, at least 1000)")
@@ -259,7 +282,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_graph_cache_arg(f)
     f.add_argument("--waypoints", metavar="PLAN.json", help="follow the waypoints of a 'fuzzy-acs plan --json' file "
                    "instead of planning (its map is used unless MAP is given; the planning options are then unused)")
-    _add_follow_args(f)
+    _add_follow_args(f, "pure")
     f.add_argument("--json", metavar="OUT", help="write reached, collided, the metrics and the trajectory as JSON")
     f.add_argument("--plot", metavar="OUT.png", help="write a figure: map, path, trajectory with footprints, start, "
                    "goal, first collision, v and omega (format from the extension, e.g. .png .pdf .svg)")
@@ -268,10 +291,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     n = sub.add_parser("navigate", help="plan, refine and follow in one run, and report the verdict",
                        description=_NAVIGATE_HELP, epilog=_cache_epilog(_NAVIGATE_EXIT), formatter_class=raw)
-    _add_planning_args(n)
+    _add_planning_args(n, "safe")
     _add_cache_arg(n)
     _add_graph_cache_arg(n)
-    _add_follow_args(n)
+    _add_follow_args(n, "regulated")
     n.add_argument("--optimal", action="store_true", help="also compute the exact lattice optimum and the gap to it")
     n.add_argument("--closed-loop", action="store_true",
                    help="drive every ant's path with this robot and controller inside the colony (one XLA program): "

@@ -80,12 +80,25 @@ def _check_point(name, p, m: maps_lib.OccupancyMap) -> tuple[int, int]:
     return x, y
 
 
+def _check_off_edge(name, xy, shape, robot_radius: float) -> None:
+    """The point is further than the robot radius from the ring of pixels just outside the map,
+    which inflation counts as blocked (``maps.inflate``)."""
+    x, y = xy
+    h, w = shape
+    e = min(x + 1, w - x, y + 1, h - y)
+    if e <= robot_radius:
+        raise ProblemError(f"{name} ({x}, {y}) is within the robot radius {robot_radius:g} px of the map's edge "
+                           f"(off the map counts as blocked: {e} px to the pixels just outside it; need > "
+                           f"{robot_radius:g})")
+
+
 def _check_clear_local(name, xy, occupied, robot_radius: float) -> None:
     """:func:`_check_clear` from the obstacle pixels within the robot radius of the point alone
     (the same verdict and message; no distance field: a 4000 x 4000 map answers at once)."""
     x, y = xy
     r = int(math.floor(robot_radius))
     h, w = occupied.shape
+    _check_off_edge(name, xy, (h, w), robot_radius)
     ys, xs = np.nonzero(occupied[max(y - r, 0):y + r + 1, max(x - r, 0):x + r + 1])
     if len(ys) == 0:
         return
@@ -99,5 +112,6 @@ def _check_clear(name, xy, inflated, dist, robot_radius) -> None:
     """The point (checked by :func:`_check_point`) is clear of the robot radius."""
     x, y = xy
     if inflated[y, x]:
+        _check_off_edge(name, xy, inflated.shape, robot_radius)
         raise ProblemError(f"{name} ({x}, {y}) is within the robot radius {robot_radius:g} px of an "
                            f"obstacle (its clearance is {float(dist[y, x]):.2f} px; need > {robot_radius:g})")

@@ -16,12 +16,20 @@ from .loaders import (
     save_ros_yaml,
 )
 from .occupancy import THESIS_GOAL, THESIS_START, MapError, OccupancyMap, Scenario, from_array
-from .resolution import check_resolution, default_robot_radius, load_plan_map, scale_text, with_resolution
+from .resolution import (
+    PIXEL_HALF_WIDTH_PX,
+    check_resolution,
+    default_robot_radius,
+    footprint_radius_px,
+    load_plan_map,
+    scale_text,
+    with_resolution,
+)
 
 __all__ = [
-    "MapError", "OccupancyMap", "Scenario", "THESIS_GOAL", "THESIS_START", "builtin_map", "builtin_map_path",
+    "MapError", "OccupancyMap", "PIXEL_HALF_WIDTH_PX", "Scenario", "THESIS_GOAL", "THESIS_START", "builtin_map", "builtin_map_path",
     "check_resolution", "clearance_m", "default_robot_radius", "distance_field", "distance_field_envelope", "distance_field_px",
-    "from_array", "inflate", "load_image", "load_map", "load_matrix", "load_movingai", "load_plan_map",
+    "footprint_radius_px", "from_array", "inflate", "load_image", "load_map", "load_matrix", "load_movingai", "load_plan_map",
     "load_ros_yaml", "load_scen", "maze_map", "office_map", "random_map", "save_movingai", "save_ros_yaml", "scale_text", "with_resolution"
 ]
 

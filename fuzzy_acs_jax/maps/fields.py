@@ -85,6 +85,11 @@ def inflate(occupied: np.ndarray, robot_radius_px: float, dist: np.ndarray | Non
     """Obstacles grown by a disk: a pixel is blocked when its centre lies within
     ``robot_radius_px`` of an obstacle pixel's centre (``distance <= r``); r = 0 is a point robot.
 
+    Off the map counts as blocked (as the follower's clearance and the ``"allowed"`` contact rule
+    count it): a pixel within r of the ring of pixels just outside the map is blocked too, so a
+    robot with a radius keeps its body on the map (``min(x + 1, W - x, y + 1, H - y) <= r``; no
+    pixel for r < 1).
+
     Args:
       occupied: bool [H, W].
       robot_radius_px: >= 0, pixels.
@@ -99,7 +104,10 @@ def inflate(occupied: np.ndarray, robot_radius_px: float, dist: np.ndarray | Non
         return occ.copy()
     if dist is None:
         dist = distance_field(occ)
-    return occ | (dist <= robot_radius_px)
+    h, w = occ.shape
+    rows = np.minimum(np.arange(1, h + 1), np.arange(h, 0, -1)) <= robot_radius_px  # to the ring outside
+    cols = np.minimum(np.arange(1, w + 1), np.arange(w, 0, -1)) <= robot_radius_px
+    return occ | (dist <= robot_radius_px) | rows[:, None] | cols[None, :]
 
 
 # ----------------------------------------------------------------------------------------------

@@ -7,7 +7,20 @@ import os
 
 from . import loaders, occupancy
 
-__all__ = ["load_plan_map", "with_resolution", "check_resolution", "default_robot_radius", "scale_text"]
+__all__ = ["load_plan_map", "with_resolution", "check_resolution", "default_robot_radius", "footprint_radius_px",
+           "scale_text", "PIXEL_HALF_WIDTH_PX"]
+
+#: What a disk footprint's planning radius adds to its own radius [px]: inflation measures from an
+#: obstacle pixel's centre (``fields.inflate``), the follower's clearance from its square, half a
+#: pixel nearer (``fields.clearance_m``); without it a path along the inflated obstacles is driven
+#: up to half a pixel into them (-2.5 cm on a 5 cm map).
+PIXEL_HALF_WIDTH_PX = 0.5
+
+
+def footprint_radius_px(footprint_radius_m: float, resolution_m: float) -> float:
+    """The planning radius [px] that keeps a disk footprint of this radius [m] off the blocked
+    pixels' squares: its radius in pixels plus half a pixel (rounded to 1e-9 px)."""
+    return round(float(footprint_radius_m) / float(resolution_m) + PIXEL_HALF_WIDTH_PX, 9)
 
 
 def default_robot_radius(m: occupancy.OccupancyMap, metric: bool | None = None) -> float:

@@ -26,7 +26,7 @@ from .. import maps as maps_lib
 from ..colony import ColonyConfig, Params, attract
 from ..exact import optimal_path
 from ..graph import MoveGraph, Problem
-from ..pursuit import DiffDrive, PursuitConfig, PursuitParams, drive
+from ..pursuit import DiffDrive, PursuitConfig, PursuitParams, drive, regulation_on
 from ..util import check_range, check_type, compile_cache, pytree_dataclass
 
 __all__ = ["LoopParams", "LoopStats", "ClosedLoop", "robot_cost", "make_closed_loop_solver", "run", "default_horizon", "MATLAB_PURSUIT", "loop_config"]
@@ -72,9 +72,10 @@ compile_cache.register_result_type(LoopStats)  # the closed loop's traced progra
 
 
 def loop_config(max_steps: int, horizon: int, dt: float = 0.1, mode: str = "matlab",
-                integrator: str = "exact") -> PursuitConfig:
+                integrator: str = "exact", regulated: bool = False) -> PursuitConfig:
     """The follower's static config for ant paths of at most ``max_steps`` moves."""
-    return PursuitConfig(horizon=horizon, dt=dt, mode=mode, integrator=integrator, max_waypoints=max_steps + 1)
+    return PursuitConfig(horizon=horizon, dt=dt, mode=mode, integrator=integrator, regulated=regulated,
+                         max_waypoints=max_steps + 1)
 
 
 def robot_cost(graph: MoveGraph, nodes, ok, loop: LoopParams, pconfig: PursuitConfig, distance_px, resolution_m):
@@ -159,7 +160,8 @@ class ClosedLoop:
 
     Attributes:
       loop: the swept numbers (:class:`LoopParams`: controller, robot, margin, its weight).
-      dt, mode, integrator: the follower's static settings (as :func:`pipeline.follow`).
+      dt, mode, integrator, regulated: the follower's static settings (as :func:`pipeline.follow`;
+        ``regulated`` None: on when the controller switches a regulation term on).
       horizon: the follower's step cap; None: three times the shortest path's driving time + 100
         steps (:func:`default_horizon`). A robot not at its goal by then costs +inf.
     """
@@ -169,11 +171,14 @@ class ClosedLoop:
     mode: str = "matlab"
     integrator: str = "exact"
     horizon: int | None = None
+    regulated: bool | None = None
 
     def __post_init__(self):
         check_type(self.loop, LoopParams, "ClosedLoop loop must be a closed_loop.LoopParams")
+        if self.regulated is None:
+            object.__setattr__(self, "regulated", regulation_on(self.loop.pursuit))
         PursuitConfig(horizon=1000 if self.horizon is None else self.horizon, dt=self.dt, mode=self.mode,
-                      integrator=self.integrator)  # the values, by PursuitConfig's own checks
+                      integrator=self.integrator, regulated=self.regulated)  # by PursuitConfig's own checks
 
     def describe(self) -> str:
         p, r = self.loop.pursuit, self.loop.robot
@@ -200,7 +205,7 @@ def run(problem: Problem, params: Params, config: ColonyConfig, spec: ClosedLoop
     process (a study of many queries on one graph shape, or many seeds, compiles once)."""
     loop = spec.loop
     horizon = default_horizon(problem, loop.pursuit, spec.dt) if spec.horizon is None else spec.horizon
-    pconfig = loop_config(config.max_steps, horizon, spec.dt, spec.mode, spec.integrator)
+    pconfig = loop_config(config.max_steps, horizon, spec.dt, spec.mode, spec.integrator, spec.regulated)
     dist = jnp.asarray(maps_lib.distance_field_px(problem.map.occupied, problem.distance), jnp.float32)
     res = jnp.float32(problem.map.resolution_m)
     args = (problem.graph, params, jax.random.key(int(seed)), loop, dist, res)

@@ -31,6 +31,7 @@ from ..pursuit import (
     PursuitParams,
     horizon_for,
     pad_path,
+    regulation_on,
     rollout,
     validate_path,
 )
@@ -66,10 +67,10 @@ def check_segments(waypoints_px, inflated: np.ndarray, radius_px: float, contact
                 "to follow it anyway")
 
 
-def _resolve_config(config, clean, res, params, dt, horizon, mode, integrator) -> PursuitConfig:
+def _resolve_config(config, clean, res, params, dt, horizon, mode, integrator, regulated) -> PursuitConfig:
     """The config ``follow`` runs: ``config`` itself (explicit values must agree with it), or
-    one built from dt / horizon / mode / integrator and ``FOLLOW_DEFAULTS``."""
-    given = {"dt": dt, "horizon": horizon, "mode": mode, "integrator": integrator}
+    one built from dt / horizon / mode / integrator / regulated and ``FOLLOW_DEFAULTS``."""
+    given = {"dt": dt, "horizon": horizon, "mode": mode, "integrator": integrator, "regulated": regulated}
     if config is not None:
         for name, value in given.items():
             if value is not None and value != getattr(config, name):
@@ -78,10 +79,13 @@ def _resolve_config(config, clean, res, params, dt, horizon, mode, integrator) -
         return config
     dt = FOLLOW_DEFAULTS["dt"] if dt is None else dt
     check_range("follow", "dt", dt, 0.0, lo_open=True)
-    return PursuitConfig(horizon=horizon or horizon_for(clean, res, params, float(dt)), dt=float(dt),
+    if regulated is None:
+        regulated = regulation_on(params)
+    check_bool("follow", "regulated", regulated)
+    return PursuitConfig(horizon=horizon or horizon_for(clean, res, params, float(dt), regulated), dt=float(dt),
                          mode=FOLLOW_DEFAULTS["mode"] if mode is None else mode,
                          integrator=FOLLOW_DEFAULTS["integrator"] if integrator is None else integrator,
-                         max_waypoints=max(32, 1 << max(len(clean) - 1, 1).bit_length()))
+                         regulated=regulated, max_waypoints=max(32, 1 << max(len(clean) - 1, 1).bit_length()))
 
 
 def _resolve_contact(path, contact) -> str:
@@ -137,6 +141,7 @@ def follow(
     horizon: int | None = None,
     mode: str | None = None,
     integrator: str | None = None,
+    regulated: bool | None = None,
     allow_collisions: bool = False,
     contact: str | None = None,
 ) -> FollowResult:
@@ -148,11 +153,13 @@ def follow(
       occupancy: the map (default: the plan's).
       start_pose: (x px, y px, theta rad); default the first waypoint facing the second.
       params, robot: controller numbers and robot (metres, seconds).
-      config: :class:`controller.PursuitConfig`. When given, ``dt``, ``horizon``, ``mode`` and
-        ``integrator`` must be left out (None) or equal its values. When None, one is made from
-        ``dt`` (default 0.1 s, MATLAB's), ``horizon`` (default three times the path's driving
-        time, at least 1000 steps), ``mode`` (default ``"matlab"``) and ``integrator`` (default
-        ``"exact"``), padded to the path's length.
+      config: :class:`controller.PursuitConfig`. When given, ``dt``, ``horizon``, ``mode``,
+        ``integrator`` and ``regulated`` must be left out (None) or equal its values. When None,
+        one is made from ``dt`` (default 0.1 s, MATLAB's), ``horizon`` (default three times the
+        path's driving time, at most 0.3 m/s when regulated, at least 1000 steps), ``mode`` (default ``"matlab"``),
+        ``integrator`` (default ``"exact"``) and ``regulated`` (default: on exactly when
+        ``params`` switch a regulation term on, :func:`pursuit.regulation_on`, so a tuned or
+        ``NAVIGATE_PURSUIT`` controller is driven as tuned), padded to the path's length.
       allow_collisions: follow waypoints whose segments break the planner's collision rule on
         the map inflated by the robot radius (the plan's own inflated map for a PlanResult on its
         map, else ``robot.footprint_radius_m``); by default that is an error naming the segment.
@@ -171,7 +178,7 @@ def follow(
     waypoints, occupancy, inflated, radius_px, plan_res = _path_and_map(path, occupancy, robot)
     res = occupancy.resolution_m
     clean = waypoints[~np.isnan(waypoints).any(axis=1)]
-    config = _resolve_config(config, clean, res, params, dt, horizon, mode, integrator)
+    config = _resolve_config(config, clean, res, params, dt, horizon, mode, integrator, regulated)
     if start_pose is None:
         if len(clean) < 2:
             raise ValueError(f"start_pose is required with fewer than two waypoints (got {len(clean)} after dropping NaN rows)")

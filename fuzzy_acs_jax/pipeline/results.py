@@ -10,7 +10,7 @@ from .. import maps as maps_lib
 from ..colony import ColonyConfig, ColonyResult, Params
 from ..exact import OptimumResult, RefineResult, TurnOptimumResult
 from ..graph import Problem
-from ..maps import scale_text
+from ..maps import footprint_radius_px, scale_text
 from ..plotting import animate_follow, plot_follow, plot_plan
 from ..pursuit import DiffDrive, PursuitConfig, PursuitParams
 from ..util import finite_or_none, provenance, versions, write_json_atomic
@@ -329,7 +329,7 @@ class NavigateResult:
 
     @property
     def robot_radius_m(self) -> float:
-        """``robot_radius_px`` in metres (``robot.footprint_radius_m`` unless ``robot_radius`` was given)."""
+        """``robot_radius_px`` in metres (by default ``robot.footprint_radius_m`` + half a pixel)."""
         return self.robot_radius_px * self.resolution_m
 
     @property
@@ -350,7 +350,10 @@ class NavigateResult:
         """One line: the verdict, the key numbers, the resolution and the robot radius, the timing."""
         scale = scale_text(self.resolution_m, self.robot_radius_px)
         footprint = float(self.robot.footprint_radius_m)
-        if not math.isclose(footprint, self.robot_radius_m, rel_tol=1e-6, abs_tol=1e-12):
+        if math.isclose(footprint_radius_px(footprint, self.resolution_m), self.robot_radius_px, abs_tol=1e-9):
+            scale = (f"{self.resolution_m:g} m/px, robot radius {self.robot_radius_px:g} px (the {footprint:.2f} m "
+                     "footprint + half a pixel)")  # navigate's default
+        elif not math.isclose(footprint, self.robot_radius_m, rel_tol=1e-6, abs_tol=1e-12):
             scale += f", driven footprint radius {footprint:.2f} m"
         t = self.timing
         timing = f"plan {t['plan_s']:.2f} s" + ("" if self.follow is None else f", follow {t['follow_s']:.2f} s")

@@ -8,7 +8,7 @@ import numpy as np
 from ..util import check_range
 from .types import PursuitConfig, PursuitParams
 
-__all__ = ["THESIS_PURSUIT", "horizon_for", "validate_path", "pad_path", "FOLLOW_DEFAULTS"]
+__all__ = ["NAVIGATE_PURSUIT", "THESIS_PURSUIT", "regulation_on", "horizon_for", "validate_path", "pad_path", "FOLLOW_DEFAULTS"]
 
 
 #: What ``follow`` uses for dt, mode and integrator when neither they nor a config are given.
@@ -17,12 +17,38 @@ FOLLOW_DEFAULTS = {"dt": 0.1, "mode": "matlab", "integrator": "exact"}
 #: Controller defaults for the thesis robot (see the module docstring and the lookahead study).
 THESIS_PURSUIT = PursuitParams(lookahead_m=0.2, v_m_s=0.3, max_omega=2.0, goal_radius_m=0.1)
 
+#: The highest speed :func:`horizon_for` sizes a regulated rollout for [m/s].
+REGULATED_HORIZON_V_M_S = 0.3
 
-def horizon_for(waypoints_px, resolution_m: float, params: PursuitParams, dt: float) -> int:
-    """Steps enough to drive the path three times over at the commanded speed (>= 1000)."""
+#: ``navigate``'s controller (a project choice; with ``regulated=True``): Regulated Pure Pursuit
+#: (Macenski et al. 2023, Nav2) at a 0.15 m lookahead and the drive's top speed of 1 m/s, slowing
+#: on turns tighter than 0.5 m (v *= R / 0.5 m), turning on the spot beyond 45 degrees (0.785
+#: rad), at most 3 rad/s. Chosen by ``experiments/navigate_controller.py`` over a grid of 1280
+#: settings on the safe preset's paths for query seed 1 of the five maps of
+#: ``experiments/navigation.py`` (docs/results/navigate_controller.md): every run reached the goal
+#: without a collision, then the largest 10th-percentile clearance, then the shortest median time.
+#: ``navigation.py`` reports it on query seed 0 (disjoint).
+NAVIGATE_PURSUIT = PursuitParams(lookahead_m=0.15, v_m_s=1.0, max_omega=3.0, goal_radius_m=0.1,
+                                 curvature_slowdown_radius_m=0.5, rotate_threshold_rad=0.785)
+
+
+def regulation_on(params: PursuitParams) -> bool:
+    """True when ``params`` switch on a Regulated Pure Pursuit term (lookahead gain, curvature or
+    approach slow-down, a finite rotate threshold), which only a ``regulated`` config applies.
+    Concrete (host) values; leaves with several entries count when any entry does."""
+    on = [params.lookahead_gain_s, params.curvature_slowdown_radius_m, params.approach_slowdown_dist_m]
+    return bool(any(np.any(np.asarray(v) > 0) for v in on) or np.any(np.isfinite(params.rotate_threshold_rad)))
+
+
+def horizon_for(waypoints_px, resolution_m: float, params: PursuitParams, dt: float, regulated: bool = False) -> int:
+    """Steps enough to drive the path three times over at the commanded speed (>= 1000).
+
+    ``regulated``: the controller slows on turns and near the goal, so the speed is taken as at
+    most ``REGULATED_HORIZON_V_M_S`` (the thesis robot's 0.3 m/s)."""
     w = np.asarray(waypoints_px, dtype=np.float64)
     length_m = float(np.sum(np.hypot(*(w[1:] - w[:-1]).T))) * resolution_m if len(w) > 1 else 0.0
-    return max(1000, int(math.ceil(3.0 * length_m / (float(params.v_m_s) * dt))) + 100)
+    v = min(float(params.v_m_s), REGULATED_HORIZON_V_M_S) if regulated else float(params.v_m_s)
+    return max(1000, int(math.ceil(3.0 * length_m / (v * dt))) + 100)
 
 
 def validate_path(waypoints, start_pose=None, *, config: PursuitConfig | None = None,

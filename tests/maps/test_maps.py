@@ -106,11 +106,13 @@ def test_inflation_is_a_disk_dilation(r):
     occ[15, 15] = True
     occ[3, 27] = True
     inf = maps.inflate(occ, r)
+    ring = np.pad(occ, 1, constant_values=True)  # off the map counts as blocked: the ring just outside
     yy, xx = np.mgrid[0:31, 0:31]
-    brute = np.zeros_like(occ)
-    for (oy, ox) in zip(*np.nonzero(occ)):
-        brute |= (yy - oy) ** 2 + (xx - ox) ** 2 <= r * r
+    brute = occ.copy()
+    for (oy, ox) in zip(*np.nonzero(ring)):
+        brute |= (yy - (oy - 1)) ** 2 + (xx - (ox - 1)) ** 2 <= r * r
     np.testing.assert_array_equal(inf, brute)
+    assert inf[0].any() == (r >= 1)  # the ring's own row is 1 px away
 
 
 def test_bad_maps(tmp_path):

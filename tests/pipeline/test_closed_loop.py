@@ -75,7 +75,7 @@ def test_best_path_is_driven_cleanly_and_follow_reproduces_it(room_problem):
     # planned and followed by the same robot through navigate(): the same program (cached), the same
     # path, and the drive afterwards reproduces the one inside the colony
     nav = navigate(room_problem.map, room_problem.start_xy, room_problem.goal_xy, spacing=3, radius=12,
-                   nodes=room_problem.nodes,
+                   nodes=room_problem.nodes, robot_radius=room_problem.robot_radius,
                    robot=loop.robot, pursuit=loop.pursuit, preset="safe", seed=3, n_ants=6, n_iters=8,
                    closed_loop=True)
     np.testing.assert_array_equal(nav.plan.waypoints, res.waypoints)
@@ -122,9 +122,11 @@ def test_batched_seed_k_equals_single_and_no_recompile_across_controllers(room_p
 def test_nothing_drivable_is_a_result_not_nan(room_problem):
     # planned for a 15 cm robot; driven with a 60 cm wide one, which the 40 cm gap cannot pass
     params, config = _config(room_problem)
+    first = closed_loop.LoopParams(pursuit=PursuitParams(lookahead_m=0.3), robot=DiffDrive(footprint_radius_m=0.15))
+    planning.plan_closed_loop(room_problem, params, config, loop=first, seed=3)  # the first test's (cached there)
     loop = closed_loop.LoopParams(pursuit=PursuitParams(lookahead_m=0.3), robot=DiffDrive(footprint_radius_m=0.3))
     res = planning.plan_closed_loop(room_problem, params, config, loop=loop, seed=3)
-    assert res.timing["compile_s"] < 1.0  # the program of the first test: only the numbers changed
+    assert res.timing["compile_s"] < 1.0  # the same program: only the numbers changed
     assert not res.success and "without a collision" in res.reason
     cl = res.closed_loop
     assert cl["robot_cost"] == math.inf and cl["time_to_goal_s"] is None and res.waypoints.shape == (0, 2)

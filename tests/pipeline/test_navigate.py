@@ -3,6 +3,7 @@
 One small problem (a 40 x 40 px map at 5 cm per pixel, spacing 3, 10 iterations) shared by every
 test that plans, so the colony and the rollout compile once for the module.
 """
+import dataclasses
 import json
 import math
 
@@ -11,7 +12,9 @@ import pytest
 
 from fuzzy_acs_jax import NavigateResult, follow, maps, navigate, plan
 from fuzzy_acs_jax.cli import main
+from fuzzy_acs_jax.pipeline import navigation
 from fuzzy_acs_jax.pipeline import planning as planner
+from fuzzy_acs_jax.pursuit import NAVIGATE_PURSUIT
 
 RES = 0.05
 START, GOAL = (6, 33), (34, 6)
@@ -47,13 +50,16 @@ def test_verdict_is_the_follow_metrics_and_the_robot_planned_for_drives(nav):
     assert nav.reached is m["reached"] is True and nav.collided is m["collided"]
     assert nav.time_to_goal_s == m["time_to_goal_s"] and nav.min_clearance_m == m["min_clearance_m"]
     assert nav.path_length_m == m["executed_length_m"] and nav.cross_track_max_m == m["cross_track_max_m"]
-    # the default planning radius is the driving robot's 20 cm footprint: 4 px at 5 cm per pixel
-    assert nav.plan.problem.robot_radius == pytest.approx(0.2 / RES) and nav.robot_radius_m == pytest.approx(0.2)
+    # the default planning radius is the driving robot's 20 cm footprint plus half a pixel: 4.5 px at 5 cm
+    # per pixel; the default controller is NAVIGATE_PURSUIT, driven regulated
+    assert nav.plan.problem.robot_radius == pytest.approx(0.2 / RES + 0.5)
+    assert nav.follow.params == NAVIGATE_PURSUIT and nav.follow.config.regulated is True
     assert not nav.collided and nav.min_clearance_m > 0 and nav.reason == ""
     line = nav.summary()
-    assert line.startswith("reached the goal in") and "at 0.05 m/px, robot radius 4 px (0.20 m)" in line
-    assert "at 0.05 m/px, robot radius 4 px (0.20 m)" in nav.plan.summary() and \
-        "at 0.05 m/px, robot radius 4 px (0.20 m)" in nav.follow.summary()
+    assert line.startswith("reached the goal in") and \
+        "at 0.05 m/px, robot radius 4.5 px (the 0.20 m footprint + half a pixel)" in line
+    assert "at 0.05 m/px, robot radius 4.5 px (0.23 m)" in nav.plan.summary()
+    assert "at 0.05 m/px, robot radius 4 px (0.20 m)" in nav.follow.summary()  # the footprint that drives
     assert set(nav.timing) == {"load_s", "plan_s", "follow_s", "total_s"}
 
 
@@ -64,8 +70,8 @@ def test_json_layout_and_sections_equal_plan_and_follow_run_separately(nav, tiny
     assert {"timing", "versions", "provenance"} <= set(d)
     json.dumps(d, allow_nan=False)
     assert d["resolution_m"] == RES and d["path_length_m"] == d["follow"]["metrics"]["executed_length_m"]
-    p = plan(tiny, START, GOAL, robot_radius=0.2 / RES, **KW)
-    f = follow(p)
+    p = plan(tiny, START, GOAL, robot_radius=0.2 / RES + 0.5, **KW)
+    f = follow(p, params=NAVIGATE_PURSUIT)  # regulated: NAVIGATE_PURSUIT switches regulation terms on
     assert np.array_equal(p.waypoints, nav.plan.waypoints)
     assert _stable(d["plan"]) == _stable(json.loads(json.dumps(p.to_json())))
     assert _stable(d["follow"]) == _stable(json.loads(json.dumps(f.to_json())))
@@ -91,10 +97,10 @@ def test_a_plan_for_a_smaller_robot_is_checked_against_the_footprint(tiny):
 
 
 def test_unreachable_goal_is_a_result_without_nan(tmp_path):
-    occ = np.zeros((20, 20), bool)
+    occ = np.zeros((20, 24), bool)
     occ[:, 10] = True
     m = maps.from_array(occ, resolution_m=RES, source="wall")
-    nav = navigate(m, (3, 10), (16, 10), spacing=1, radius=3)
+    nav = navigate(m, (5, 10), (16, 10), spacing=1, radius=3)
     assert nav.follow is None and not nav.plan.success
     assert nav.reached is False and nav.collided is False and nav.reason == nav.plan.reason
     assert "cannot be reached" in nav.reason
@@ -136,16 +142,17 @@ def test_cli_navigate_and_follow_take_the_resolution(tmp_path, tiny, capsys):
     out = tmp_path / "nav.json"
     rc = main(["navigate", grid, *CLI_KW, "--resolution", "0.05", "--json", str(out)])
     line = capsys.readouterr().out
-    assert rc == 0 and "reached the goal" in line and "at 0.05 m/px, robot radius 4 px (0.20 m)" in line
+    assert rc == 0 and "reached the goal" in line and "at 0.05 m/px, robot radius 4.5 px" in line
     d = json.loads(out.read_text())
     assert list(d)[:3] == ["reached", "collided", "time_to_goal_s"] and d["reached"] is True
-    assert d["resolution_m"] == 0.05 and d["plan"]["problem"]["robot_radius"] == pytest.approx(4.0)
-    # a plan file made with --resolution carries it to follow --waypoints
+    assert d["resolution_m"] == 0.05 and d["plan"]["problem"]["robot_radius"] == pytest.approx(4.5)
+    # navigate's defaults are plan --preset safe and follow --controller regulated; a plan file made with
+    # --resolution carries it to follow --waypoints
     p, f = tmp_path / "p.json", tmp_path / "f.json"
-    assert main(["plan", grid, *CLI_KW, "--resolution", "0.05", "--robot-radius", "4", "--json", str(p),
-                 "--quiet"]) == 0
+    assert main(["plan", grid, *CLI_KW, "--resolution", "0.05", "--robot-radius", "4.5", "--preset", "safe",
+                 "--json", str(p), "--quiet"]) == 0
     assert json.loads(p.read_text())["resolution_m"] == 0.05
-    assert main(["follow", "--waypoints", str(p), "--json", str(f), "--quiet"]) == 0
+    assert main(["follow", "--waypoints", str(p), "--controller", "regulated", "--json", str(f), "--quiet"]) == 0
     fd = json.loads(f.read_text())
     assert fd["resolution_m"] == 0.05 and fd["metrics"] == d["follow"]["metrics"]
 
@@ -165,6 +172,9 @@ def no_planning(monkeypatch):
     (["--gif", "{d}/x.mp4"], "the animation is written as GIF only"),
     (["{d}/m.txt"], "--start X Y and --goal X Y are required with a MAP"),
     (["{d}/r.yaml", "--start", "1", "1", "--goal", "2", "2", "--resolution", "0.1"], "has its own resolution 0.05"),
+    (["--controller", "tuned", "--mode", "geometric"], "--controller tuned tunes for --mode matlab"),
+    (["--controller", "tuned", "--closed-loop"], "--controller tuned with --closed-loop"),
+    (["--controller", "fast"], "argument --controller: invalid choice: 'fast'"),
 ])
 def test_cli_bad_values_exit_2_with_one_line_and_write_nothing(args, message, tmp_path, capsys, no_planning):
     (tmp_path / "m.txt").write_text("0 0\n0 0\n")
@@ -179,6 +189,28 @@ def test_cli_bad_values_exit_2_with_one_line_and_write_nothing(args, message, tm
     lines = [ln for ln in err.splitlines() if ln.strip()]
     assert rc == 2 and len(lines) == 1 and message in lines[0], err
     assert out == "" and sorted(p.name for p in tmp_path.iterdir()) == before
+
+
+def test_tune_tunes_the_planned_path_then_follows_it_regulated(tiny, monkeypatch, no_planning):
+    """navigate(tune=True): tune_for_path gets the plan's waypoints and the start controller, and its
+    result is what the robot drives, regulated; bad combinations fail before planning."""
+    for kw, message in [(dict(mode="geometric"), "tunes the regulated controller with mode 'matlab'"),
+                        (dict(regulated=False), "regulated=False"), (dict(closed_loop=True), "choose one")]:
+        with pytest.raises(ValueError, match=message):
+            navigate(tiny, START, GOAL, tune=True, **kw, **KW)
+    monkeypatch.undo()  # planning allowed from here
+    calls = []
+
+    def fake_tune(waypoints, m, *, robot, init, dt):
+        calls.append((np.asarray(waypoints), m, init, dt))
+        return dataclasses.replace(init, v_m_s=0.5)
+
+    monkeypatch.setattr(navigation, "tune_for_path", fake_tune)
+    nav = navigate(tiny, START, GOAL, tune=True, **KW)
+    (wp, m, init, dt), = calls
+    assert np.array_equal(wp, nav.plan.waypoints) and m is nav.plan.problem.map and init == NAVIGATE_PURSUIT
+    assert dt == 0.1 and nav.follow.params == dataclasses.replace(NAVIGATE_PURSUIT, v_m_s=0.5)
+    assert nav.follow.config.regulated is True and nav.timing["tune_s"] >= 0
 
 
 def test_cli_navigate_help(capsys):

@@ -470,13 +470,26 @@ def test_follow_config_conflicts_and_defaults():
     path = [[20.0, 55.0], [100.0, 55.0]]
     cfg = C.PursuitConfig(horizon=300, dt=0.1)
     for kw, name in [(dict(dt=0.05), "dt=0.05"), (dict(mode="geometric"), "mode='geometric'"),
-                     (dict(integrator="euler"), "integrator='euler'"), (dict(horizon=10), "horizon=10")]:
+                     (dict(integrator="euler"), "integrator='euler'"), (dict(horizon=10), "horizon=10"),
+                     (dict(regulated=True), "regulated=True")]:
         with pytest.raises(ValueError, match=f"follow got {name} and a config with"):
             following.follow(path, m, config=cfg, **kw)
     f = following.follow(path, m, config=cfg, dt=0.1, mode="matlab")  # equal values are fine
     assert f.config is cfg
     f = following.follow(path, m, horizon=300)
-    assert (f.config.dt, f.config.mode, f.config.integrator) == (0.1, "matlab", "exact")
+    assert (f.config.dt, f.config.mode, f.config.integrator, f.config.regulated) == (0.1, "matlab", "exact", False)
+    # regulated by default exactly when the params switch a regulation term on
+    for params, on in [(C.NAVIGATE_PURSUIT, True), (C.PursuitParams(), False),
+                       (C.PursuitParams(rotate_threshold_rad=1.0), True), (C.PursuitParams(lookahead_gain_s=0.1), True)]:
+        assert C.regulation_on(params) is on
+        assert following.follow(path, m, params=params, horizon=300).config.regulated is on
+    with pytest.raises(ValueError, match="follow regulated must be"):
+        following.follow(path, m, horizon=300, regulated="yes")
+    # a regulated rollout is sized for at most 0.3 m/s, the thesis robot's speed: it slows on turns
+    fast = C.PursuitParams(v_m_s=1.0)
+    assert C.horizon_for([[0, 0], [5000, 0]], 0.02, fast, 0.1, regulated=True) == \
+        C.horizon_for([[0, 0], [5000, 0]], 0.02, C.PursuitParams(v_m_s=0.3), 0.1) > \
+        C.horizon_for([[0, 0], [5000, 0]], 0.02, fast, 0.1)
     with pytest.raises(ValueError, match="the plan has no path"):
         following.follow([], m)
     with pytest.raises(ValueError, match="the plan has no path"):

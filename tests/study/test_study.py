@@ -18,7 +18,7 @@ from fuzzy_acs_jax.pipeline import check_segments
 from fuzzy_acs_jax.study import SpecError, StudySpec, load_spec, resolve
 from fuzzy_acs_jax.study import run as study_run
 
-MAP_A = np.zeros((40, 40), int)
+MAP_A = np.zeros((40, 46), int)  # wider than MAP_B: its graph is in another bucket
 MAP_A[8:30, 12:16] = 1
 MAP_A[14:40, 24:28] = 1
 MAP_B = np.zeros((30, 36), int)
