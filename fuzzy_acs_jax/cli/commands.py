@@ -283,7 +283,7 @@ def _raise_terminated(signum, frame):
 def _one_line_faults(prog: str, resumable: bool):
     """The expected ways a command stops early, each as one line on stderr and an exit status:
     Ctrl-C 130, SIGTERM 143, an OS error (a full disk, a read-only folder, a file-size limit) or
-    XLA out of memory 1. Files in flight are temp files, removed on the way out; final names are
+    out of memory (XLA's RESOURCE_EXHAUSTED, NumPy's MemoryError) 1. Files in flight are temp files, removed on the way out; final names are
     complete. Anything else keeps its traceback."""
     status = types.SimpleNamespace(code=1)
     in_main = threading.current_thread() is threading.main_thread()
@@ -303,11 +303,11 @@ def _one_line_faults(prog: str, resumable: bool):
         where = f"{err.filename}: " if err.filename else ""
         print(f"{prog}: error: {where}{err.strerror or err}{again}", file=sys.stderr)
         status.code = 1
-    except Exception as err:  # XLA's out of memory is a runtime error of jaxlib's own type
-        if "RESOURCE_EXHAUSTED" not in str(err):
+    except Exception as err:  # XLA's out of memory is a runtime error of jaxlib's own type; NumPy's a MemoryError
+        if not isinstance(err, MemoryError) and "RESOURCE_EXHAUSTED" not in str(err):
             raise
-        print(f"{prog}: error: out of memory ({str(err).splitlines()[0][:160]}); plan for less with a smaller "
-              "--memory-gb, fewer --ants or a coarser --spacing", file=sys.stderr)
+        print(f"{prog}: error: out of memory ({(str(err).splitlines() or [type(err).__name__])[0][:160]}); plan for "
+              "less with a smaller --memory-gb, fewer --ants or a coarser --spacing", file=sys.stderr)
         status.code = 1
     finally:
         warnings.showwarning = old_show

@@ -166,3 +166,19 @@ def test_a_process_without_its_coordinator_gives_up_with_one_line(tmp_path):
     assert proc.returncode == 2 and len(lines) == 2 and "Traceback" not in proc.stderr, proc.stderr
     assert lines[0].startswith("fuzzy-acs study run: waiting up to 1 s for the coordinator at localhost:1")
     assert "no coordinator answered at localhost:1 within 1 s" in lines[1] and time.monotonic() - t0 < 60
+
+
+@pytest.mark.parametrize("error", [MemoryError("Unable to allocate 110. MiB for an array with shape (56971, 253)"),
+                                   RuntimeError("RESOURCE_EXHAUSTED: Out of memory while trying to allocate 9 GiB.")])
+def test_out_of_memory_is_one_line_naming_the_memory_setting(capsys, monkeypatch, error):
+    """NumPy's MemoryError (seen under `ulimit -v 2000000` on a 1024^2 map) and XLA's RESOURCE_EXHAUSTED
+    end the command with one line naming --memory-gb and exit 1; another internal error keeps its traceback."""
+    def oom(*a, **k):
+        raise error
+    monkeypatch.setattr(commands, "plan", oom)
+    rc, out, err = run(capsys, "plan", "--quiet")
+    line = one_line(err)
+    assert rc == 1 and "error: out of memory (" in line and "--memory-gb" in line and str(error)[:20] in line
+    monkeypatch.setattr(commands, "plan", lambda *a, **k: (_ for _ in ()).throw(RuntimeError("a genuine bug")))
+    with pytest.raises(RuntimeError, match="a genuine bug"):
+        main(["plan", "--quiet"])
