@@ -8,6 +8,7 @@ from .. import study as study_lib
 from ..study import SpecError, load_spec, plot_report, report, resolve
 from .checks import _check_output
 from .parser import PLOT_FORMATS, _UsageError, build_parser
+from .rendezvous import gather_peers, meet_coordinator
 
 
 def _cmd_study(args) -> int:
@@ -41,19 +42,7 @@ def _study_run(args, study_lib) -> int:
         except RuntimeError:
             pass
     if args.coordinator is not None or args.distributed:  # before anything starts JAX's backend
-        where = f"the coordinator at {args.coordinator}" if args.coordinator else "the cluster's coordinator"
-        me = f" as process {args.process_id} of {args.num_processes}" if args.coordinator else ""
-        print(f"fuzzy-acs study run: waiting up to {args.coordinator_timeout} s for {where}{me} "
-              "(--coordinator-timeout)", file=sys.stderr, flush=True)
-        if args.coordinator is not None and args.process_id != 0:
-            _wait_for_coordinator(args.coordinator, args.coordinator_timeout)
-        try:
-            jax.distributed.initialize(args.coordinator, num_processes=args.num_processes,
-                                       process_id=args.process_id, initialization_timeout=args.coordinator_timeout)
-        except Exception as err:  # jaxlib raises its own runtime error on a timeout
-            raise _UsageError(f"could not join the coordinator at {args.coordinator or '(auto-detected)'} within "
-                              f"{args.coordinator_timeout} s ({str(err).splitlines()[0][:120]}); start process 0 "
-                              "first, check HOST:PORT, or raise --coordinator-timeout") from None
+        _join(args, jax)
     study = resolve(spec)  # every check before anything compiles
 
     def log(line):
@@ -69,25 +58,28 @@ def _study_run(args, study_lib) -> int:
     return 0
 
 
-def _wait_for_coordinator(address: str, timeout_s: int) -> None:
-    """Polls HOST:PORT until it accepts a connection: XLA's own wait ends a process that never
-    reaches its coordinator by aborting it (a C++ stack trace), not with an error Python can catch."""
-    import socket
-    import time
-
-    host, _, port = address.rpartition(":")
-    if not host or not port.isdigit():
-        raise _UsageError(f"--coordinator must be HOST:PORT, got {address!r}")
-    deadline = time.monotonic() + timeout_s
-    while True:
-        try:
-            with socket.create_connection((host, int(port)), timeout=1.0):
-                return
-        except OSError as err:
-            if time.monotonic() >= deadline:
-                raise _UsageError(f"no coordinator answered at {address} within {timeout_s} s ({err.strerror or err}); "
-                                  "start process 0 first, check HOST:PORT, or raise --coordinator-timeout") from None
-            time.sleep(0.2)
+def _join(args, jax) -> None:
+    """Meets the other processes (``rendezvous``), then ``jax.distributed.initialize``."""
+    if args.coordinator is None:
+        where = "the cluster's coordinator (auto-detected)"
+    elif args.process_id == 0:
+        others = "process 1" if args.num_processes == 2 else f"processes 1-{args.num_processes - 1}"
+        where = f"{others} at {args.coordinator} as process 0 of {args.num_processes}"
+    else:
+        where = f"the coordinator at {args.coordinator} as process {args.process_id} of {args.num_processes}"
+    print(f"fuzzy-acs study run: waiting up to {args.coordinator_timeout} s for {where} (--coordinator-timeout)",
+          file=sys.stderr, flush=True)
+    if args.coordinator is not None and args.process_id == 0:
+        gather_peers(args.coordinator, args.num_processes, args.coordinator_timeout)
+    elif args.coordinator is not None:
+        meet_coordinator(args.coordinator, args.process_id, args.coordinator_timeout)
+    try:
+        jax.distributed.initialize(args.coordinator, num_processes=args.num_processes,
+                                   process_id=args.process_id, initialization_timeout=args.coordinator_timeout)
+    except Exception as err:  # jaxlib raises its own runtime error on a timeout
+        raise _UsageError(f"could not join the coordinator at {args.coordinator or '(auto-detected)'} within "
+                          f"{args.coordinator_timeout} s ({str(err).splitlines()[0][:120]}); start process 0 "
+                          "first, check HOST:PORT, or raise --coordinator-timeout") from None
 
 
 def _study_report(args, study_lib) -> int:

@@ -182,3 +182,20 @@ def test_out_of_memory_is_one_line_naming_the_memory_setting(capsys, monkeypatch
     monkeypatch.setattr(commands, "plan", lambda *a, **k: (_ for _ in ()).throw(RuntimeError("a genuine bug")))
     with pytest.raises(RuntimeError, match="a genuine bug"):
         main(["plan", "--quiet"])
+
+
+def test_process_0_without_its_peers_gives_up_with_one_line(tmp_path):
+    """XLA would abort it (SIGABRT, a C++ stack trace): the processes meet first (cli.rendezvous)."""
+    import socket
+
+    with socket.socket() as s:  # a free port
+        s.bind(("", 0))
+        port = s.getsockname()[1]
+    proc = subprocess.run([sys.executable, "-m", "fuzzy_acs_jax.cli", "study", "run", _spec(tmp_path), "--out",
+                           str(tmp_path / "o"), "--coordinator", f"localhost:{port}", "--num-processes", "3",
+                           "--process-id", "0", "--coordinator-timeout", "1"], capture_output=True, text=True, timeout=120)
+    lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
+    assert proc.returncode == 2 and len(lines) == 2 and "Traceback" not in proc.stderr, proc.stderr
+    assert lines[0].startswith(f"fuzzy-acs study run: waiting up to 1 s for processes 1-2 at localhost:{port}")
+    assert f"process(es) 1, 2 of 3 did not come to localhost:{port} within 1 s" in lines[1]
+    assert not (tmp_path / "o").exists()  # refused before anything was written
