@@ -11,7 +11,7 @@ PKG = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), 
 
 #: layer -> the layers it may import. ``root`` is ``fuzzy_acs_jax/__init__.py``; ``plotting`` is the
 #: one root module (the deprecated 0.1 module paths live in ``util.compat``). The order:
-#: util -> maps -> graph -> colony / exact / pursuit -> plotting -> pipeline -> study / baselines -> cli.
+#: util -> maps -> graph -> colony / exact / pursuit -> dynamic / plotting -> pipeline -> study / baselines -> cli.
 ALLOWED = {
     "util": set(),
     "maps": {"util"},
@@ -19,12 +19,13 @@ ALLOWED = {
     "colony": {"graph", "maps", "util"},
     "exact": {"graph", "maps", "util"},
     "pursuit": {"maps", "util"},
+    "dynamic": {"colony", "exact", "pursuit", "graph", "maps", "util"},
     "plotting": {"graph", "maps", "util"},
-    "pipeline": {"colony", "exact", "pursuit", "graph", "maps", "plotting", "util"},
-    "study": {"pipeline", "colony", "exact", "pursuit", "graph", "maps", "plotting", "util"},
+    "pipeline": {"dynamic", "colony", "exact", "pursuit", "graph", "maps", "plotting", "util"},
+    "study": {"pipeline", "dynamic", "colony", "exact", "pursuit", "graph", "maps", "plotting", "util"},
     "baselines": {"colony", "pursuit", "graph", "maps", "util"},
-    "cli": {"study", "pipeline", "colony", "exact", "pursuit", "graph", "maps", "plotting", "util", "root"},
-    "root": {"cli", "study", "baselines", "pipeline", "colony", "exact", "pursuit", "graph", "maps", "plotting",
+    "cli": {"study", "pipeline", "dynamic", "colony", "exact", "pursuit", "graph", "maps", "plotting", "util", "root"},
+    "root": {"cli", "study", "baselines", "pipeline", "dynamic", "colony", "exact", "pursuit", "graph", "maps", "plotting",
              "util"},
 }
 ROOT_MODULES = {"fuzzy_acs_jax", "fuzzy_acs_jax.plotting"}

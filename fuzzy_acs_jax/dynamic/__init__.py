@@ -1,0 +1,26 @@
+"""A changing, partly unknown world (issue 21): scenes with moving discs and blocks that appear and
+disappear, the true world at time t, and a range sensor, in JAX (``jax.vmap`` over robots and
+scenes). Scene files: docs/dynamic.md."""
+
+from .scene import (
+    DEFAULT_SENSOR,
+    IR5_ANGLES_DEG,
+    SENSOR_KINDS,
+    Blocked,
+    MovingDisc,
+    Scene,
+    SceneArrays,
+    SceneError,
+    Sensor,
+    load_scene,
+    random_scene,
+    scene_from_dict,
+)
+from .sensor import SensorConfig, beam_endpoints, scene_sensor, sense, sensor_config
+from .world import block_clearance_m, blocks_active, disc_positions, in_blocks, moving_separation_m
+
+__all__ = [
+    "DEFAULT_SENSOR", "IR5_ANGLES_DEG", "SENSOR_KINDS", "Blocked", "MovingDisc", "Scene", "SceneArrays", "SceneError",
+    "Sensor", "SensorConfig", "beam_endpoints", "block_clearance_m", "blocks_active", "disc_positions", "in_blocks",
+    "load_scene", "moving_separation_m", "random_scene", "scene_from_dict", "scene_sensor", "sense", "sensor_config",
+]
