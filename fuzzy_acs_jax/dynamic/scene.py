@@ -37,13 +37,12 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
-import tomllib
 from typing import Any, Mapping
 
 import numpy as np
 
 from .. import maps as maps_lib
-from ..util import pytree_dataclass
+from ..util import pytree_dataclass, read_toml
 
 __all__ = ["SceneError", "MovingDisc", "Blocked", "Sensor", "Scene", "SceneArrays", "load_scene", "scene_from_dict",
            "random_scene", "SENSOR_KINDS", "DEFAULT_SENSOR", "IR5_ANGLES_DEG"]
@@ -266,14 +265,7 @@ class SceneArrays:
 def load_scene(path, occupancy: maps_lib.OccupancyMap) -> Scene:
     """Reads a TOML scene and checks it against ``occupancy`` (its size and resolution)."""
     path = os.fspath(path)
-    if not os.path.isfile(path):
-        raise SceneError(f"{path}: scene file not found")
-    try:
-        with open(path, "rb") as fh:
-            data = tomllib.load(fh)
-    except tomllib.TOMLDecodeError as e:
-        raise SceneError(f"{path}: not valid TOML: {e}") from None
-    return scene_from_dict(data, occupancy, source=path)
+    return scene_from_dict(read_toml(path, "scene file", SceneError), occupancy, source=path)
 
 
 def _number(err, key, v, lo=None, hi=None, lo_open=False, inf_ok=False) -> float:

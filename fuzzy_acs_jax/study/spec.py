@@ -15,7 +15,6 @@ import hashlib
 import itertools
 import math
 import os
-import tomllib
 from typing import Any, Mapping, Sequence
 
 import numpy as np
@@ -26,7 +25,7 @@ from ..exact import optimal_path
 from ..graph import Problem, ProblemError
 from ..maps import default_robot_radius
 from ..pipeline import Planner
-from ..util import check_type
+from ..util import check_type, read_toml
 
 __all__ = ["SpecError", "Query", "StudySpec", "ResolvedQuery", "ResolvedStudy", "load_spec", "resolve", "STREAMS", "MAX_SEEDS"]
 
@@ -140,13 +139,7 @@ class StudySpec:
 def load_spec(path: str) -> StudySpec:
     """Reads a TOML study declaration (relative map paths are taken from its folder)."""
     path = os.fspath(path)
-    if not os.path.isfile(path):
-        raise SpecError(f"{path}: study spec not found")
-    try:
-        with open(path, "rb") as fh:
-            data = tomllib.load(fh)
-    except tomllib.TOMLDecodeError as e:
-        raise SpecError(f"{path}: not valid TOML: {e}") from None
+    data = read_toml(path, "study spec", SpecError)
     return StudySpec.from_dict(data, source=path, base_dir=os.path.dirname(os.path.abspath(path)))
 
 

@@ -13,11 +13,12 @@ import os
 import platform
 import re
 import tempfile
+import tomllib
 
 import jax
 import numpy as np
 
-__all__ = ["versions", "provenance", "git_commit", "write_json_atomic", "finite_or_none"]
+__all__ = ["versions", "provenance", "git_commit", "write_json_atomic", "finite_or_none", "read_toml"]
 
 
 def _device_name(dev) -> str:
@@ -98,3 +99,16 @@ def write_json_atomic(path: str, obj) -> None:
         with open(tmp, "w") as fh:
             fh.write(text)
     write_atomic(path, write, ".json")
+
+
+def read_toml(path, what: str, error=ValueError) -> dict:
+    """A TOML file's table; ``error`` ("PATH: <what> not found" / "PATH: not valid TOML: ...") when
+    it is missing or malformed. TOML is data: nothing in it is evaluated."""
+    path = os.fspath(path)
+    if not os.path.isfile(path):
+        raise error(f"{path}: {what} not found")
+    try:
+        with open(path, "rb") as fh:
+            return tomllib.load(fh)
+    except tomllib.TOMLDecodeError as e:
+        raise error(f"{path}: not valid TOML: {e}") from None
