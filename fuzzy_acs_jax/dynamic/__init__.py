@@ -2,6 +2,7 @@
 disappear, the true world at time t, and a range sensor, in JAX (``jax.vmap`` over robots and
 scenes). Scene files: docs/dynamic.md."""
 
+from .drive import COLLIDED_WITH, SceneDrive, drive_scene
 from .scene import (
     DEFAULT_SENSOR,
     IR5_ANGLES_DEG,
@@ -20,7 +21,7 @@ from .sensor import SensorConfig, beam_endpoints, scene_sensor, sense, sensor_co
 from .world import block_clearance_m, blocks_active, disc_positions, in_blocks, moving_separation_m
 
 __all__ = [
-    "DEFAULT_SENSOR", "IR5_ANGLES_DEG", "SENSOR_KINDS", "Blocked", "MovingDisc", "Scene", "SceneArrays", "SceneError",
-    "Sensor", "SensorConfig", "beam_endpoints", "block_clearance_m", "blocks_active", "disc_positions", "in_blocks",
+    "COLLIDED_WITH", "DEFAULT_SENSOR", "IR5_ANGLES_DEG", "SENSOR_KINDS", "Blocked", "MovingDisc", "Scene", "SceneArrays", "SceneDrive", "SceneError",
+    "Sensor", "SensorConfig", "beam_endpoints", "block_clearance_m", "blocks_active", "disc_positions", "drive_scene", "in_blocks",
     "load_scene", "moving_separation_m", "random_scene", "scene_from_dict", "scene_sensor", "sense", "sensor_config",
 ]

@@ -427,15 +427,17 @@ def _reach(free, p, direction, max_px):
 
 def random_scene(occupancy: maps_lib.OccupancyMap, start, goal, *, n_obstacles: int = 5, speed_mps: float = 0.3,
                  radius_m: float = 0.2, path=None, robot_speed_mps: float = 0.3, robot_radius_m: float = 0.2,
-                 cross_m: float = 3.0, sensor: Sensor | None = None, seed: int = 0) -> Scene:
+                 cross_m: float = 3.0, jitter_s: float = 0.0, sensor: Sensor | None = None,
+                 seed: int = 0) -> Scene:
     """``n_obstacles`` discs that cross the robot's way, timed to meet it (a seeded draw).
 
     Each disc crosses ``path`` (waypoints px; default the straight start-goal line) at a point drawn
     uniformly between 20 % and 85 % of its length, at an angle drawn within 30 degrees of square,
     back and forth over up to ``cross_m`` metres of free space (it stops short of static obstacles
     grown by its radius), and is timed to pass the crossing point when a robot driving the path at
-    ``robot_speed_mps`` from t = 0 gets there: a robot that does not replan meets it. No disc
-    overlaps the robot at the start at t = 0 (a draw that would is redrawn).
+    ``robot_speed_mps`` from t = 0 gets there, give or take a time drawn uniformly within
+    ``jitter_s`` (0: exactly then, so a robot that does not replan meets it). No disc overlaps the
+    robot at the start at t = 0 (a draw that would is redrawn).
 
     Returns a :class:`Scene` with ``sensor`` as given (None: the static map is known).
     """
@@ -446,6 +448,7 @@ def random_scene(occupancy: maps_lib.OccupancyMap, start, goal, *, n_obstacles: 
     for key, v in (("speed_mps", speed_mps), ("radius_m", radius_m), ("robot_speed_mps", robot_speed_mps),
                    ("cross_m", cross_m)):
         _number(check, key, v, 0.0, lo_open=True)
+    _number(check, "jitter_s", jitter_s, 0.0)
     res = float(occupancy.resolution_m)
     pts = np.asarray([start, goal] if path is None else path, float)
     length = float(np.sum(np.hypot(*np.diff(pts, axis=0).T)))
@@ -470,7 +473,7 @@ def random_scene(occupancy: maps_lib.OccupancyMap, start, goal, *, n_obstacles: 
             to_p = float(np.hypot(*(p - a))) * res / speed_mps
             disc = MovingDisc(radius_m=radius_m, waypoints=np.stack([a, b]),
                               times_s=np.array([float(np.hypot(*(b - a))) * res / speed_mps]), loop=True,
-                              offset_s=to_p - s * res / robot_speed_mps)
+                              offset_s=to_p - s * res / robot_speed_mps + rng.uniform(-jitter_s, jitter_s))
             gap = np.hypot(*(disc.position(0.0) - pts[0])) * res - radius_m - robot_radius_m
             if gap > 0.05:
                 obstacles.append(disc)
