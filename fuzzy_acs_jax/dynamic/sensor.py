@@ -16,9 +16,9 @@ import jax.numpy as jnp
 
 from ..util import check_int, check_range
 from .scene import Scene, SceneArrays, Sensor
-from .world import disc_positions, in_blocks
+from .world import disc_positions, in_blocks, in_each_block
 
-__all__ = ["SensorConfig", "sensor_config", "scene_sensor", "sense", "beam_endpoints"]
+__all__ = ["SensorConfig", "sensor_config", "scene_sensor", "sense", "sense_objects", "beam_endpoints"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -107,3 +107,30 @@ def scene_sensor(scene: Scene) -> SensorConfig:
     return sensor_config(scene.perception, scene.resolution_m)
 
 
+
+
+def sense_objects(pose_px, occupied, arr: SceneArrays, t, config: SensorConfig):
+    """What one scan tells the robot about the scene's objects (no noise), for its belief.
+
+    Returns (discs_seen bool[N]: a beam's first hit is on the disc; blocks_seen bool[M]: a beam's
+    first hit lies in the active block; blocks_clear bool[M]: a beam passed through the block's
+    area before its first hit, so it is not there now). The simulation tells which object a beam
+    hit (data association is given; a real robot would have to cluster its returns)."""
+    ang = pose_px[2] + jnp.asarray(config.angles, jnp.float32)
+    dirs = jnp.stack([jnp.cos(ang), jnp.sin(ang)], axis=-1)
+    ts = jnp.arange(1, config.n_samples + 1, dtype=jnp.float32) * config.step_px
+    pts = pose_px[None, None, :2] + ts[None, :, None] * dirs[:, None, :]  # [B, S, 2]
+    in_b = in_each_block(arr, t, pts)  # [B, S, M] inside an active block
+    hit = _hits_static(occupied, pts) | jnp.any(in_b, axis=-1)
+    first = jnp.argmax(hit, axis=1)
+    static = jnp.where(jnp.any(hit, axis=1), jnp.minimum(ts[first], config.range_px), config.range_px)  # [B]
+    centres, radii = disc_positions(arr, t), arr.disc_r_px
+    per_disc = jax.vmap(lambda c, r: _disc_range(pose_px[:2], dirs, c[None], r[None], config.range_px))(centres, radii)
+    nearest = jnp.minimum(static, per_disc.min(axis=0))  # [B]
+    discs_seen = jnp.any((per_disc <= nearest[None]) & (per_disc < config.range_px), axis=1) & (radii > 0)
+    at_hit = jnp.take_along_axis(in_b, first[:, None, None], axis=1)[:, 0]  # [B, M]
+    blocks_seen = jnp.any(at_hit & (static <= nearest)[:, None] & (static < config.range_px)[:, None], axis=0)
+    before = ts[None, :] < nearest[:, None]  # [B, S]
+    area = in_each_block(arr, None, pts)  # [B, S, M] inside the block's area, active or not
+    blocks_clear = jnp.any(area & before[..., None], axis=(0, 1)) & ~blocks_seen
+    return discs_seen, blocks_seen, blocks_clear

@@ -11,7 +11,7 @@ import jax.numpy as jnp
 
 from .scene import SceneArrays
 
-__all__ = ["disc_positions", "blocks_active", "moving_separation_m", "block_clearance_m", "in_blocks"]
+__all__ = ["disc_positions", "blocks_active", "moving_separation_m", "block_clearance_m", "in_blocks", "in_each_block"]
 
 
 def disc_positions(arr: SceneArrays, t) -> jnp.ndarray:
@@ -65,13 +65,18 @@ def block_clearance_m(arr: SceneArrays, t, position_px, robot_radius_m, resoluti
     return jnp.min(jnp.where(blocks_active(arr, t), d, jnp.inf))
 
 
-def in_blocks(arr: SceneArrays, t, points_px) -> jnp.ndarray:
-    """bool[*P]: whether each point f32[*P, 2] lies in a block active at ``t`` (for the sensor)."""
-    active = blocks_active(arr, t)
+def in_each_block(arr: SceneArrays, t, points_px) -> jnp.ndarray:
+    """bool[*P, M]: whether each point f32[*P, 2] lies in each block's area (a rectangle's pixel
+    squares, a disc block's centres within r + 1/2) and, unless ``t`` is None, the block is active."""
     p = points_px[..., None, :]  # [*P, 1, 2]
     box = arr.block_box
     in_box = (p[..., 0] >= box[:, 0]) & (p[..., 0] <= box[:, 2]) & (p[..., 1] >= box[:, 1]) & (p[..., 1] <= box[:, 3])
     disc = arr.block_disc
     in_disc = jnp.hypot(p[..., 0] - disc[:, 0], p[..., 1] - disc[:, 1]) <= disc[:, 2] + 0.5
     inside = jnp.where(disc[:, 2] >= 0, in_disc, in_box)
-    return jnp.any(inside & active, axis=-1)
+    return inside if t is None else inside & blocks_active(arr, t)
+
+
+def in_blocks(arr: SceneArrays, t, points_px) -> jnp.ndarray:
+    """bool[*P]: whether each point f32[*P, 2] lies in a block active at ``t`` (for the sensor)."""
+    return jnp.any(in_each_block(arr, t, points_px), axis=-1)

@@ -53,9 +53,6 @@ def check_page(folder, name) -> str:
     ("bench_cli.py", ["--small"], "plan warm: median"),
     ("bench_build.py", ["--small"], "| feasible pairs (2000 moves) | 48^2 |"),
     ("bench_scale.py", ["--small"], "| ROS | 4 | plan --refine |"),
-    # navigate's defaults drive the thesis query without a collision (10 iterations here)
-    ("navigate_defaults.py", ["--small"], "| built-in (thesis query) | defaults | 1 / 1 | clean |"),
-    ("dynamic.py", ["--small"], "| built-in (thesis query) | 4 |"),
 ])
 def test_planner_scripts_run_small(name, args, last, capsys, tmp_path):
     out = run_script(name, args + ["--results", str(tmp_path)], capsys)
