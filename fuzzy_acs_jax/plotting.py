@@ -8,7 +8,8 @@ import numpy as np
 
 from . import maps as maps_lib
 
-__all__ = ["plot_plan", "draw_map", "draw_pheromone", "plot_follow", "animate_follow", "pose_clearance_m"]
+__all__ = ["plot_plan", "draw_map", "draw_pheromone", "plot_follow", "animate_follow", "pose_clearance_m", "plot_scene_run",
+           "animate_scene_run"]
 
 
 _PHEROMONE = (0.0, 0.55, 0.6)  # teal: apart from the paths (red, green), start (blue) and goal (orange)
@@ -330,6 +331,11 @@ def animate_follow(result, path: str, *, fps: int = 15, max_frames: int = 120, d
         buf = canvas.buffer_rgba()
         images.append(Image.frombuffer("RGBA", canvas.get_width_height(), bytes(buf), "raw", "RGBA", 0, 1))
     plt.close(fig)
+    _save_gif(images, path, fps)
+
+
+def _save_gif(images, path: str, fps: int) -> None:
+    """PIL frames to ``path`` as a looping GIF, atomically (a temporary file, then a rename)."""
     folder = os.path.dirname(os.path.abspath(path))
     os.makedirs(folder, exist_ok=True)
     tmp = os.path.join(folder, f".tmp-{os.getpid()}-{os.path.basename(path)}")
@@ -339,3 +345,123 @@ def animate_follow(result, path: str, *, fps: int = 15, max_frames: int = 120, d
     finally:
         if os.path.exists(tmp):
             os.unlink(tmp)
+
+
+def _disc_tracks(run, times):
+    """f64[D, T, 2]: every moving disc's centre (px) at ``times`` (host NumPy)."""
+    obs = run.scene.obstacles
+    return np.array([[o.position(float(t)) for t in times] for o in obs]).reshape(len(obs), len(times), 2)
+
+
+def _separation_m(run, tracks):
+    """f64[T]: the footprint's gap to the nearest disc at each pose (m; inf without discs)."""
+    res, p = run.map.resolution_m, run.poses_px
+    if not len(run.scene.obstacles):
+        return np.full(len(p), np.inf)
+    r = np.array([o.radius_m for o in run.scene.obstacles])[:, None]
+    gap = np.hypot(tracks[..., 0] - p[None, :, 0], tracks[..., 1] - p[None, :, 1]) * res - r
+    return gap.min(axis=0) - float(run.robot.footprint_radius_m)
+
+
+def _draw_scene_map(ax, run, t=None):
+    """The static map, the blocks (all of them, or those active at ``t``), the static plan, start and goal."""
+    occ = run.map.occupied
+    img = np.ones(occ.shape + (3,))
+    for b in run.scene.blocked:
+        if t is None or b.active(t):
+            img[b.mask(occ.shape)] = (0.93, 0.55, 0.45)
+    img[occ] = 0.0
+    ax.imshow(img, origin="upper", interpolation="nearest")
+    if run.scene.blocked:
+        ax.fill([], [], color=(0.93, 0.55, 0.45), label="block (appears / disappears)")
+    w = np.asarray(run.plan.waypoints, float) if run.plan.success else np.zeros((0, 2))
+    if len(w):
+        ax.plot(w[:, 0], w[:, 1], "--", color="tab:green", lw=1.2, label="plan on the static map")
+    s, g = run.plan.problem.start_xy, run.plan.problem.goal_xy
+    ax.plot(*s, "o", color="tab:blue", mec="k", ms=9, zorder=4, label="start")
+    ax.plot(*g, "*", color="tab:orange", mec="k", ms=14, zorder=4, label="goal")
+    ax.set_xlim(-0.5, run.map.width - 0.5)
+    ax.set_ylim(run.map.height - 0.5, -0.5)
+    ax.set_xlabel("x (px)")
+    ax.set_ylabel("y (px)")
+
+
+def plot_scene_run(run, path: str | None = None, *, dpi: int = 120, snapshots: int = 6):
+    """A run through a scene: map, blocks, the discs' tracks with their positions and the robot's
+    footprint at ``snapshots`` common times, the trajectory, the last plan; the separation from the
+    nearest disc and the clearance-free speed over time."""
+    plt = _plt()
+    from matplotlib.patches import Circle
+
+    fig = plt.figure(figsize=(13, 6.0))
+    gs = fig.add_gridspec(2, 2, width_ratios=[1.45, 1])
+    ax = fig.add_subplot(gs[:, 0])
+    _draw_scene_map(ax, run)
+    p, times, res = run.poses_px, run.times_s, run.map.resolution_m
+    tracks = _disc_tracks(run, times)
+    cmap = plt.get_cmap("viridis")
+    picks = np.linspace(0, len(p) - 1, min(snapshots, len(p))).round().astype(int)
+    for k, o in enumerate(run.scene.obstacles):
+        ax.plot(tracks[k, :, 0], tracks[k, :, 1], ":", color="tab:purple", lw=1,
+                label="disc tracks" if k == 0 else None)
+        for j, i in enumerate(picks):
+            ax.add_patch(Circle(tuple(tracks[k, i]), o.radius_m / res, color=cmap(j / max(len(picks) - 1, 1)),
+                                alpha=0.45, lw=0))
+    r_px = float(run.robot.footprint_radius_m) / res
+    for j, i in enumerate(picks):
+        ax.add_patch(Circle((p[i, 0], p[i, 1]), r_px, fill=False, color=cmap(j / max(len(picks) - 1, 1)), lw=1.5))
+    ax.plot(p[:, 0], p[:, 1], "-", color="tab:blue", lw=1.5, label="trajectory")
+    if len(run.path_px) > 1:
+        ax.plot(run.path_px[:, 0], run.path_px[:, 1], "-.", color="tab:red", lw=1.2, label="last plan")
+    if run.metrics["collided"]:
+        ax.plot(p[-1, 0], p[-1, 1], "X", color="red", mec="k", ms=13, zorder=5,
+                label=f"collision ({run.metrics['collided_with']}), t = {times[-1]:.1f} s")
+    ax.plot([], [], "o", mfc="none", color=cmap(0.5), ms=9, label="robot and discs at the same times (colour)")
+    verdict = "reached" if run.metrics["reached"] else "COLLISION" if run.metrics["collided"] else "not reached"
+    ax.set_title(f"{map_title(run.map)}\n{verdict}, {run.metrics['replans']} replans "
+                 f"({run.settings['replanner']}), {len(run.scene.obstacles)} moving discs", fontsize=10)
+    _legend_below(ax, ncol=3)
+    a1 = fig.add_subplot(gs[0, 1])
+    a2 = fig.add_subplot(gs[1, 1], sharex=a1)
+    sep = _separation_m(run, tracks)
+    if np.isfinite(sep).any():
+        a1.plot(times, 100 * sep, color="tab:purple")
+    a1.axhline(0.0, color="red", lw=0.8)
+    a1.set_ylabel("gap to nearest disc (cm)")
+    a1.set_title("separation and speed")
+    speed = np.hypot(*np.diff(p[:, :2], axis=0).T) * res / run.settings["dt"] if len(p) > 1 else np.zeros(0)
+    a2.plot(times[1:], speed, color="tab:blue")
+    a2.set_ylabel("speed (m/s)")
+    a2.set_xlabel("time (s)")
+    fig.tight_layout()
+    if path is not None:
+        _save(fig, path, dpi)
+    return fig
+
+
+def animate_scene_run(run, path: str, *, fps: int = 15, max_frames: int = 120, dpi: int = 80):
+    """A GIF of a run through a scene: the robot, the discs, the blocks active at each time, the
+    trajectory so far (Pillow)."""
+    plt = _plt()
+    from matplotlib.patches import Circle
+    from PIL import Image
+
+    p, times, res = run.poses_px, run.times_s, run.map.resolution_m
+    frames = np.linspace(0, len(p) - 1, min(max_frames, len(p))).round().astype(int)
+    tracks = _disc_tracks(run, times[frames])
+    images = []
+    fig, ax = plt.subplots(figsize=(7, 6.0), dpi=dpi)
+    for n, i in enumerate(frames):
+        ax.clear()
+        _draw_scene_map(ax, run, t=float(times[i]))
+        ax.plot(p[: i + 1, 0], p[: i + 1, 1], "-", color="tab:blue", lw=1.5, label="trajectory")
+        ax.add_patch(Circle((p[i, 0], p[i, 1]), float(run.robot.footprint_radius_m) / res, color="tab:blue",
+                            alpha=0.5))
+        for k, o in enumerate(run.scene.obstacles):
+            ax.add_patch(Circle(tuple(tracks[k, n]), o.radius_m / res, color="tab:purple", alpha=0.6))
+        ax.set_title(f"{map_title(run.map)}\nt = {times[i]:.1f} s", fontsize=9)
+        fig.canvas.draw()
+        buf = fig.canvas.buffer_rgba()
+        images.append(Image.frombuffer("RGBA", fig.canvas.get_width_height(), bytes(buf), "raw", "RGBA", 0, 1))
+    plt.close(fig)
+    _save_gif(images, path, fps)

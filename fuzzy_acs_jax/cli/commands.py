@@ -194,6 +194,7 @@ def _cmd_navigate(args) -> int:
         _check_planning(args)
         _check_outputs(args)
         params = _controller(args)
+        scene = _scene_kwargs(args)
         _warn_if_it_collides("navigate", args.preset, args.lookahead)
         with _Progress("navigate", not args.quiet) as progress:
             m = _load_map_arg(args, args.map)
@@ -202,10 +203,27 @@ def _cmd_navigate(args) -> int:
                            horizon=args.horizon, mode=args.mode, integrator=args.integrator,
                            regulated=args.controller != "pure", tune=args.controller == "tuned",
                            allow_collisions=args.allow_collisions, optimal=args.optimal,
-                           closed_loop=args.closed_loop, **_planning_kwargs(args, progress))
+                           closed_loop=args.closed_loop, **scene, **_planning_kwargs(args, progress))
     except (_UsageError, maps_lib.MapError, ProblemError, ValueError) as err:
         return _error("navigate", err)
     return _emit(res, args, "navigate")
+
+
+def _scene_kwargs(args) -> dict:
+    """navigate's scene keywords from --scene and its options (which need it), checked."""
+    given = {"--replanner": args.replanner, "--replan": args.replan, "--period": args.period,
+             "--warm-start/--cold-start": args.warm_start}
+    if args.scene is None:
+        if named := " ".join(k for k, v in given.items() if v is not None):
+            raise _UsageError(f"{named} set the replanning loop through a scene: give --scene SCENE.toml")
+        return {}
+    if args.closed_loop or args.controller == "tuned":
+        raise _UsageError(f"--scene drives the replanning loop with the given controller; not with "
+                          f"{'--closed-loop' if args.closed_loop else '--controller tuned'}")
+    if not os.path.isfile(args.scene):
+        raise _UsageError(f"--scene {args.scene!r}: no such file")
+    return {"scene": args.scene, "replanner": args.replanner or "colony", "replan": args.replan or "blocked",
+            "period": args.period or 20, "warm_start": True if args.warm_start is None else args.warm_start}
 
 
 #: What the command's start-up took (``_start_jax``): ``import_s`` and ``compile_cache_dir``; the

@@ -90,6 +90,13 @@ the robot radius and the times. --json writes, in this order: "reached", "collid
 path), "timing" (load_s, plan_s, follow_s, total_s), "versions" and "provenance". Numbers that do
 not exist (no path, goal not reached) are null, never NaN. --plot and --gif draw the follow figure
 and animation (the plan figure, still, when there is no path).
+
+--scene SCENE.toml drives through a changing world instead (moving discs, blocks that appear and
+disappear; docs/dynamic.md): the robot senses, slows for discs and replans (--replanner,
+--replan, --period, --warm-start/--cold-start). The line and the JSON then give the loop's
+verdict: "reached", "collided", "collided_with", "time_to_goal_s", "distance_m", "replans",
+"min_clearance_m", "min_separation_m", "work_per_replan", then the settings, the trajectory and
+the static "plan" section; --plot and --gif draw the run.
 """
 
 _NAVIGATE_EXIT = """\

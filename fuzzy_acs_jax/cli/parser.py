@@ -301,8 +301,10 @@ def build_parser() -> argparse.ArgumentParser:
                         "the colony keeps and reinforces the path the robot drives fastest with enough clearance "
                         "(time to goal + a penalty below 5 cm clearance; a collision is never the best), then the "
                         "robot follows it; use with --preset safe (its walk) or default. Not with --cost turn")
+    _add_scene_args(n)
     n.add_argument("--json", metavar="OUT", help="write the verdict, then the plan and follow sections, as JSON "
-                   "(written atomically; folders are created)")
+                   "(written atomically; folders are created); with --scene the loop's verdict, settings, "
+                   "trajectory, last plan and the static plan section")
     n.add_argument("--plot", metavar="OUT.png", help="write the follow figure: map, path, trajectory with footprints, "
                    "start, goal, first collision, v and omega (the plan figure when there is no path; format from "
                    "the extension, e.g. .png .pdf .svg)")
@@ -311,6 +313,28 @@ def build_parser() -> argparse.ArgumentParser:
     n.add_argument("--quiet", action="store_true", help="print nothing but errors")
     _add_study_parsers(sub, raw)
     return parser
+
+
+def _add_scene_args(n):
+    g = n.add_argument_group("a changing world (--scene; docs/dynamic.md)")
+    g.add_argument("--scene", metavar="SCENE.toml",
+                   help="drive through this scene (moving discs, blocks that appear and disappear): after planning "
+                        "the static map the robot senses them with a 360-degree 4 m lidar, slows for discs predicted "
+                        "too close and replans; one XLA program. A scene with [sensor] (an unknown map) is not run yet")
+    g.add_argument("--replanner", choices=("colony", "exact", "none"), default=None,
+                   help="with --scene: colony (default; 10 ants x 10 iterations per replan), exact (the shortest path "
+                        "on the belief's masked move graph, what an A* / D* Lite replanner gives) or none (plan once "
+                        "and drive blind: the baseline)")
+    g.add_argument("--replan", choices=("blocked", "period"), default=None,
+                   help="with --scene: replan when the path ahead is blocked (default) or every --period steps")
+    g.add_argument("--period", type=_int_in("--period", 1, 100_000), default=None, metavar="STEPS",
+                   help="with --scene: control steps between replans for --replan period, and between retries after "
+                        "a replan found no path (default 20)")
+    w = g.add_mutually_exclusive_group()
+    w.add_argument("--warm-start", dest="warm_start", action="store_true", default=None,
+                   help="with --scene: a colony replan keeps the last plan's pheromone, evaporated once (default)")
+    w.add_argument("--cold-start", dest="warm_start", action="store_false",
+                   help="with --scene: every colony replan starts from the initial pheromone tau0")
 
 
 def _memory(text):

@@ -76,6 +76,9 @@ class LoopConfig:
         max_steps + 2: the pose, then the path's nodes). sensor: the SensorConfig. colony: its
         ColonyConfig (n_ants x n_iters = the work per replan).
       predict_s: the speed law's look-ahead [s].
+      record: keep every pose driven (``LoopResult.trace`` f32[horizon + 1, 3]; else f32[0, 3]):
+        for one robot's figure, not for batches (under ``jax.vmap`` each step then selects the
+        whole buffer).
     """
 
     colony: ColonyConfig
@@ -90,6 +93,7 @@ class LoopConfig:
     max_replans: int = 64
     check_px: float = 100.0
     predict_s: float = 2.0
+    record: bool = False
 
     def __post_init__(self):
         check_choice("LoopConfig", "replanner", self.replanner, REPLANNERS)
@@ -124,7 +128,9 @@ class LoopResult(NamedTuple):
     ``replans`` (after the first plan), ``planned`` (the first plan found a path),
     ``min_clearance_m`` (static map and blocks), ``min_separation_m`` (discs), ``replan_cost_px``
     (the sum of the replans' path lengths) and ``replan_found`` (replans that found a path),
-    ``path`` f32[W, 2] px and ``n_path`` (its valid rows): the last plan, from where it was made."""
+    ``path`` f32[W, 2] px and ``n_path`` (its valid rows): the last plan, from where it was made;
+    ``trace`` f32[T, 3] the start pose then every pose driven (m, rad; valid rows ``steps + 1``;
+    T = horizon + 1 with ``LoopConfig.record``, else 0)."""
 
     reached: jax.Array
     collided: jax.Array
@@ -140,6 +146,7 @@ class LoopResult(NamedTuple):
     replan_found: jax.Array
     path: jax.Array
     n_path: jax.Array
+    trace: jax.Array
 
 
 class _Belief(NamedTuple):
@@ -172,6 +179,7 @@ class _Carry(NamedTuple):
     cost: jax.Array
     found: jax.Array
     key: jax.Array
+    trace: jax.Array     # f32[T, 3] poses (T = 0 unless LoopConfig.record)
 
 
 def _update_belief(b: _Belief, pose_px, occupied, scene, t, cfg: SensorConfig) -> _Belief:
@@ -325,7 +333,8 @@ def _drive(c: _Carry, dist, occupied, scene, res, params: LoopParams, config: Lo
         s, m = _world(pose, t + pc.dt, dist, scene, res, r_robot)
         hit = jnp.where(s < 0, 1, jnp.where(m < 0, 2, 0)).astype(jnp.int32)
         reached = (hypot(pose[0] - goal_m[0], pose[1] - goal_m[1]) <= pp.goal_radius_m) & d.has_path & (hit == 0)
-        d = d._replace(k=d.k + 1, pose=pose, belief=belief, since=d.since + 1, reached=reached, hit=hit,
+        trace = d.trace.at[d.k + 1].set(pose) if config.record else d.trace
+        d = d._replace(k=d.k + 1, pose=pose, belief=belief, trace=trace, since=d.since + 1, reached=reached, hit=hit,
                        done=reached | (hit > 0), clear=jnp.minimum(d.clear, s), sep=jnp.minimum(d.sep, m),
                        dist=d.dist + hypot(pose[0] - d.pose[0], pose[1] - d.pose[1]))
         return d, new_state
@@ -356,7 +365,9 @@ def _initial(graph: MoveGraph, distance_px, res, scene: SceneArrays, pose, key, 
                   has_path=jnp.bool_(False), stale=jnp.bool_(False), belief=belief, pheromone=pheromone,
                   since=jnp.int32(0), done=hit0 > 0, reached=jnp.bool_(False), hit=hit0, clear=clear0, sep=sep0,
                   dist=jnp.float32(0.0), replans=jnp.int32(0), rounds=jnp.int32(0), planned=jnp.bool_(False),
-                  cost=jnp.float32(0.0), found=jnp.int32(0), key=key)
+                  cost=jnp.float32(0.0), found=jnp.int32(0), key=key,
+                  trace=jnp.zeros((config.horizon + 1, 3), jnp.float32).at[0].set(pose) if config.record
+                  else jnp.zeros((0, 3), jnp.float32))
 
 
 def replan_once(graph: MoveGraph, inflated, distance_px, resolution_m, scene: SceneArrays, pose, key,
@@ -394,4 +405,4 @@ def run_loop(graph: MoveGraph, inflated, distance_px, resolution_m, scene: Scene
     return LoopResult(reached=c.reached, collided=c.hit > 0, collided_with=c.hit,
                       time_to_goal_s=jnp.where(c.reached, c.k * dt, jnp.nan), steps=c.k, distance_m=c.dist,
                       replans=c.replans, planned=c.planned, min_clearance_m=c.clear, min_separation_m=c.sep,
-                      replan_cost_px=c.cost, replan_found=c.found, path=c.path, n_path=c.n_valid)
+                      replan_cost_px=c.cost, replan_found=c.found, path=c.path, n_path=c.n_valid, trace=c.trace)

@@ -21,6 +21,7 @@ import time
 from typing import Callable
 
 from .. import maps as maps_lib
+from ..dynamic import SceneError
 from ..maps import check_resolution, load_plan_map
 from ..pursuit import FOLLOW_DEFAULTS, NAVIGATE_PURSUIT, DiffDrive, PursuitConfig, PursuitParams, regulation_on
 from ..pursuit.tuning import tune_for_path
@@ -29,6 +30,7 @@ from . import planning
 from .closed_loop import ClosedLoop, LoopParams
 from .following import check_segments, follow
 from .results import NavigateResult
+from .scenes import SceneRun, check_scene_options, drive_scene_loop, resolve_scene
 
 __all__ = ["navigate", "planning_radius_px"]
 
@@ -52,8 +54,13 @@ def navigate(
     robot_radius: float | None = None,
     progress: Callable[[str], None] | None = None,
     closed_loop: bool = False,
+    scene=None,
+    replanner: str = "colony",
+    warm_start: bool = True,
+    replan: str = "blocked",
+    period: int = 20,
     **options,
-) -> NavigateResult:
+) -> NavigateResult | SceneRun:
     """Plans a path and follows it with pure pursuit; returns both results and the verdict.
 
     Args:
@@ -95,9 +102,21 @@ def navigate(
         driven inside the colony by this ``robot`` with this ``pursuit`` controller (and ``dt``,
         ``mode``, ``integrator``), and the colony keeps the path the robot drives best; the same
         robot then follows it here. Not with ``cost="turn"``.
+      scene: a scene file path or a :class:`dynamic.Scene` (moving discs, blocks that appear and
+        disappear; docs/dynamic.md): after planning the static map, the robot drives through it
+        with the replanning loop (:func:`dynamic.run_loop`, one XLA program) instead of following
+        the plan blind, and the result is a :class:`SceneRun`. Checked against the map and the
+        start (a disc or block on the robot at t = 0 is an error) before anything is planned.
+        Not with ``tune`` or ``closed_loop``; a scene with ``[sensor]`` (an unknown map) is not
+        run yet (an error).
+      replanner, warm_start, replan, period: the loop's choices with a scene: ``"colony"``
+        (:data:`scenes.REPLAN_ANTS` x :data:`scenes.REPLAN_ITERS` per replan, its pheromone kept
+        from one replan to the next, evaporated once, unless ``warm_start=False``), ``"exact"``
+        (the shortest path on the belief's masked graph) or ``"none"`` (plan once, drive blind);
+        replan when the path ahead is blocked (``"blocked"``) or every ``period`` steps.
 
     Returns:
-      :class:`NavigateResult`. Bad input is a ValueError naming the value, raised before
+      :class:`NavigateResult` (a :class:`SceneRun` with ``scene``). Bad input is a ValueError naming the value, raised before
       anything compiles; no path, not reaching the goal and collisions are results.
     """
     check_type(robot, DiffDrive, "navigate robot must be a fuzzy_acs_jax.DiffDrive")
@@ -105,6 +124,12 @@ def navigate(
     check_bool("navigate", "allow_collisions", allow_collisions)
     check_bool("navigate", "closed_loop", closed_loop)
     check_bool("navigate", "tune", tune)
+    check_scene_options(replanner, warm_start, replan, period)
+    if scene is None and (replanner, warm_start, replan, period) != ("colony", True, "blocked", 20):
+        raise ValueError("navigate replanner, warm_start, replan and period set the loop through a scene: pass scene=")
+    if scene is not None and (tune or closed_loop):
+        raise ValueError(f"navigate scene= drives the replanning loop with the given controller; not with "
+                         f"{'tune=True' if tune else 'closed_loop=True'}")
     if tune and closed_loop:
         raise ValueError("navigate tune=True with closed_loop=True: the colony would drive the untuned controller; "
                          "choose one")
@@ -126,10 +151,24 @@ def navigate(
     m, start, goal = load_plan_map(map, start, goal, resolution_m)
     if robot_radius is None:
         robot_radius = planning_radius_px(robot, m.resolution_m)
+    if scene is not None:
+        scene = resolve_scene(scene, m)
+        if not scene.known_map:
+            raise SceneError(f"{scene.source}: [sensor] (an unknown map) is not run by navigate yet; leave it out "
+                             "to drive with the static map known and the default lidar")
+        scene.check_start(start, float(robot.footprint_radius_m))
     t1 = time.perf_counter()
     res = planning.plan(m, start, goal, resolution_m=resolution_m, robot_radius=robot_radius, progress=progress,
                         closed_loop=loop, preset=preset, **options)
     t2 = time.perf_counter()
+    if scene is not None:
+        report("driving through the scene (compiling and running the replanning loop)")
+        run = drive_scene_loop(res, scene, robot=robot, pursuit=pursuit, dt=dt, horizon=horizon, mode=mode,
+                               integrator=integrator, regulated=regulated, replanner=replanner,
+                               warm_start=warm_start, replan=replan, period=period,
+                               seed=int(res.seed))
+        run.timing.update(load_s=t1 - t0, total_s=time.perf_counter() - t0)
+        return run
     fol, tune_s = None, 0.0
     if res.success:
         footprint_px = round(float(robot.footprint_radius_m) / m.resolution_m, 9)
