@@ -31,21 +31,27 @@ import _results  # noqa: E402
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import numpy as np  # noqa: E402
+from scipy import ndimage  # noqa: E402
 
-from fuzzy_acs_jax import maps, navigate  # noqa: E402
+from fuzzy_acs_jax import maps, navigate, plan  # noqa: E402
 from fuzzy_acs_jax.colony import get_preset  # noqa: E402
 from fuzzy_acs_jax.colony.pheromone import Pheromone  # noqa: E402
 from fuzzy_acs_jax.dynamic import (  # noqa: E402
     COLLIDED_WITH,
     LoopConfig,
     LoopParams,
+    Scene,
+    Sensor,
     drive_scene,
     random_scene,
     replan_once,
     run_loop,
     scene_sensor,
 )
-from fuzzy_acs_jax.pursuit import DiffDrive, pad_path  # noqa: E402
+from fuzzy_acs_jax.graph import stack_graphs  # noqa: E402
+from fuzzy_acs_jax.pipeline import planning_radius_px  # noqa: E402
+from fuzzy_acs_jax.pipeline.scenes import empty_like, loop_inputs, unknown_map_settings  # noqa: E402
+from fuzzy_acs_jax.pursuit import NAVIGATE_PURSUIT, DiffDrive, horizon_for, pad_path  # noqa: E402
 from fuzzy_acs_jax.util import versions  # noqa: E402
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -70,6 +76,10 @@ def _parse(argv=None):
     p.add_argument("--scenes", type=int, default=20, help="generated scenes per map")
     p.add_argument("--small", action="store_true", help="smoke run: the built-in map, 4 scenes, 10 iterations")
     p.add_argument("--map", default=None, help="only the maps whose name contains this")
+    p.add_argument("--unknown-queries", type=int, default=4, help="queries per map on the unknown map (the case's "
+                   "first, then seeded far pairs)")
+    p.add_argument("--unknown-seeds", type=int, default=3, help="colony seeds per query on the unknown map")
+    p.add_argument("--skip-scenes", action="store_true", help="only the unknown-map rows and the replan benchmark")
     _results.add_args(p)
     return p.parse_args(argv)
 
@@ -149,45 +159,192 @@ def loop_rows(nav, batch, scenes, replanner, warm):
             f"{np.sum(out.steps) / wall / 1e3:.1f}"], clean
 
 
-def bench_replan(size: int = 512, repeats: int = 5):
-    """One replan on a generated office floor (``maps.office_map``, 5 cm), standalone and jitted:
-    a far query planned by navigate's defaults, 3 discs seen on the way; the colony warm (its
-    pheromone fed back), cold, and the exact search; the best of ``repeats`` warm calls after a
-    first (compile) call. Returns table rows."""
+def _office(size: int):
+    """A generated office floor (``maps.office_map``, 5 cm), a far query planned by navigate's
+    defaults, 3 discs of a seeded scene on the way: (nav, scene arrays, loop params, distance field)."""
     m = maps.office_map(size, size, seed=0)
     free = np.argwhere(~maps.inflate(m.occupied, 6.0))
     s, g = tuple(int(v) for v in free[0][::-1]), tuple(int(v) for v in free[-1][::-1])
     nav = navigate(m, s, g)
-    prob, fol = nav.plan.problem, nav.follow
     path = np.asarray(nav.plan.waypoints, float)
     scene = random_scene(m, path[0], path[-1], path=path, n_obstacles=3, speed_mps=0.5, seed=0)
     arr = scene.arrays(max_obstacles=MAX_OBSTACLES, max_waypoints=2, max_blocked=1)
-    pre = get_preset("safe", prob)
-    ccfg = pre.config.replace(n_ants=ANTS, n_iters=ITERS)
-    res = m.resolution_m
-    params = LoopParams(pursuit=fol.params, robot=DiffDrive(), colony=pre.params, radius_px=float(prob.robot_radius))
-    dist = jnp.asarray(maps.distance_field_px(m.occupied), jnp.float32)
+    prob = nav.plan.problem
+    params = LoopParams(pursuit=nav.follow.params, robot=DiffDrive(), colony=get_preset("safe", prob).params,
+                        radius_px=float(prob.robot_radius))
+    return nav, scene, arr, params, jnp.asarray(maps.distance_field_px(m.occupied), jnp.float32)
+
+
+def _replanner(nav, scene, arr, params, dist, replanner, ants, iters):
+    """A jitted ``replan_once`` (pose, key, pheromone) -> (path, n_valid, found, pheromone) and the
+    pheromone of no previous replan (with it a warm replan is a cold one)."""
+    prob, fol = nav.plan.problem, nav.follow
+    ccfg = get_preset("safe", prob).config.replace(n_ants=ants, n_iters=iters)
+    cfg = LoopConfig(colony=ccfg, pursuit=dataclasses.replace(fol.config, max_waypoints=ccfg.max_steps + 2),
+                     sensor=scene_sensor(scene), replanner=replanner, warm=True)
+    res = jnp.float32(prob.map.resolution_m)
+    f = jax.jit(lambda pose, k, ph: replan_once(prob.graph, jnp.asarray(prob.inflated), dist, res, arr, pose, k,
+                                                params, cfg, ph))
+    none = Pheromone(jnp.full(prob.graph.nbr.shape, -jnp.inf), jnp.full(prob.graph.nbr.shape, -jnp.inf),
+                     jnp.float32(0.0))
+    return f, none
+
+
+def bench_replan(size: int = 512, repeats: int = 5):
+    """One replan on the office floor of :func:`_office`, standalone and jitted, from the query's
+    start with the belief of one scan: the colony warm (its pheromone fed back), cold, and the exact
+    search; the best of ``repeats`` calls after a first (compile) call. Returns table rows."""
+    nav, scene, arr, params, dist = _office(size)
+    prob = nav.plan.problem
+    path = np.asarray(nav.plan.waypoints, float)
+    res = prob.map.resolution_m
     pose = jnp.asarray([path[0, 0] * res, path[0, 1] * res, 0.0], jnp.float32)
     rows = []
     for label, replanner, warm in (("colony, warm", "colony", True), ("colony, cold", "colony", False),
                                    ("exact search", "exact", True)):
-        cfg = LoopConfig(colony=ccfg, pursuit=dataclasses.replace(fol.config, max_waypoints=ccfg.max_steps + 2),
-                         sensor=scene_sensor(scene), replanner=replanner, warm=warm)
-        f = jax.jit(lambda k, ph, c=cfg: replan_once(prob.graph, jnp.asarray(prob.inflated), dist, jnp.float32(res), arr,
-                                                     pose, k, params, c, ph))
-        none = Pheromone(jnp.full(prob.graph.nbr.shape, -jnp.inf), jnp.full(prob.graph.nbr.shape, -jnp.inf),
-                         jnp.float32(0.0))
+        f, none = _replanner(nav, scene, arr, params, dist, replanner, ANTS, ITERS)
         t = time.perf_counter()
-        _, _, found, ph = jax.block_until_ready(f(jax.random.key(0), none))
+        _, _, found, ph = jax.block_until_ready(f(pose, jax.random.key(0), none))
         compile_s = time.perf_counter() - t
         times = []
-        for i in range(repeats):  # warm: the previous replan's pheromone fed back
+        for i in range(repeats):  # warm: the previous replan's pheromone fed back; cold: none
             t = time.perf_counter()
-            _, _, found, ph = jax.block_until_ready(f(jax.random.key(1 + i), ph))
+            _, _, found, ph = jax.block_until_ready(f(pose, jax.random.key(1 + i), ph if warm else none))
             times.append(time.perf_counter() - t)
-        best = min(times)
         rows.append([f"office {size}^2 (5 cm), {int(prob.graph.nbr.shape[0])} nodes x {int(prob.graph.nbr.shape[1])} "
-                     "slots", label, f"{best * 1e3:.1f}", f"{compile_s:.1f}", str(bool(found))])
+                     "slots", label, f"{min(times) * 1e3:.1f}", f"{compile_s:.1f}", str(bool(found))])
+    return rows
+
+
+#: the paired comparison's budget per replan (ants x iterations): small, so a cold start is not optimal
+PAIRED_ANTS, PAIRED_ITERS = 4, 2
+
+
+def _length(path, n):
+    p = np.asarray(path)[: int(n)]
+    return float(np.sum(np.hypot(*np.diff(p, axis=0).T)))
+
+
+def warm_vs_cold(size: int = 512, n_poses: int = 20, seeds: int = 5):
+    """Warm against cold replans at equal compute (:data:`PAIRED_ANTS` x :data:`PAIRED_ITERS`), paired:
+    the robot at ``n_poses`` poses along the office query's path (in order), each seen with the
+    scene's discs; the warm chain feeds each replan's pheromone to the next, the cold replan at the
+    same pose starts from tau0, both with the same key; the exact search beside them. Returns
+    (the summary row, counts)."""
+    nav, scene, arr, params, dist = _office(size)
+    res = nav.plan.problem.map.resolution_m
+    path = np.asarray(nav.plan.waypoints, float)
+    seg = np.hypot(*np.diff(path, axis=0).T)
+    at = np.concatenate([[0.0], np.cumsum(seg)])
+    poses = []
+    for s in np.linspace(0.0, at[-1], n_poses + 2)[1:-1]:
+        k = min(int(np.searchsorted(at, s, side="right")) - 1, len(seg) - 1)
+        xy = path[k] + (s - at[k]) / seg[k] * (path[k + 1] - path[k])
+        d = path[k + 1] - path[k]
+        poses.append(jnp.asarray([xy[0] * res, xy[1] * res, np.arctan2(d[1], d[0])], jnp.float32))
+    colony, none = _replanner(nav, scene, arr, params, dist, "colony", PAIRED_ANTS, PAIRED_ITERS)
+    exact, _ = _replanner(nav, scene, arr, params, dist, "exact", PAIRED_ANTS, PAIRED_ITERS)
+    jax.block_until_ready((colony(poses[0], jax.random.key(0), none), exact(poses[0], jax.random.key(0), none)))
+    warm_c, cold_c, exact_c, times = [], [], [], {"warm": [], "cold": [], "exact": []}
+
+    def timed(name, f, *a):
+        t = time.perf_counter()
+        out = jax.block_until_ready(f(*a))
+        times[name].append(time.perf_counter() - t)
+        return out
+
+    for seed in range(seeds):
+        ph = none
+        for i, pose in enumerate(poses):
+            key = jax.random.fold_in(jax.random.key(seed), i)
+            pw, nw, fw, ph_next = timed("warm", colony, pose, key, ph)
+            pc, nc, fc, _ = timed("cold", colony, pose, key, none)
+            pe, ne, fe, _ = timed("exact", exact, pose, key, none)
+            if i > 0 and bool(fw) and bool(fc) and bool(fe):  # the first replan has no previous one: warm == cold
+                warm_c.append(_length(pw, nw))
+                cold_c.append(_length(pc, nc))
+                exact_c.append(_length(pe, ne))
+            ph = ph_next if bool(fw) else ph
+    w, c, e = np.asarray(warm_c), np.asarray(cold_c), np.asarray(exact_c)
+    better, worse = int(np.sum(w < c - 1e-3)), int(np.sum(w > c + 1e-3))
+    ms = {k: 1e3 * float(np.median(v)) for k, v in times.items()}
+    row = [f"office {size}^2 (5 cm)", f"{PAIRED_ANTS} x {PAIRED_ITERS}", str(len(w)), str(better), str(worse),
+           str(len(w) - better - worse), f"{np.median(w / c):.4f}", f"{np.median(c / e):.4f}", f"{np.median(w / e):.4f}",
+           f"{ms['warm']:.1f}", f"{ms['cold']:.1f}", f"{ms['exact']:.1f}"]
+    return row, (better, worse)
+
+
+#: the unknown map's sensors (issue 21: a lidar of 4 m; the thesis's Qbot)
+#: (label, sensor, the robot's top speed m/s: navigate's 1 m/s, or the thesis robot's 0.3 m/s)
+UNKNOWN_SENSORS = (("lidar, 360 beams, 4 m", Sensor(kind="lidar", beams=360, range_m=4.0), None),
+                   ("ir5 (the thesis's Qbot), 1.5 m", Sensor(kind="ir5", range_m=1.5), None),
+                   ("ir5, 1.5 m, at the thesis robot's 0.3 m/s", Sensor(kind="ir5", range_m=1.5), 0.3))
+UNKNOWN_LOOPS = (("colony, warm", "colony", True), ("exact", "exact", True))
+
+
+def queries_for(m, r_px, start, goal, n, seed=20_000):
+    """The case's query, then seeded far pairs (at least 40 % of the map's diagonal apart) in the
+    free space the case's start is in (the inflated map's component)."""
+    free = ~maps.inflate(m.occupied, r_px + 1.0)
+    lab, _ = ndimage.label(free)
+    ys, xs = np.nonzero(lab == lab[start[1], start[0]])
+    rng = np.random.default_rng(seed)
+    out = [(tuple(start), tuple(goal))]
+    while len(out) < n:
+        i, j = rng.integers(len(xs), size=2)
+        if np.hypot(xs[i] - xs[j], ys[i] - ys[j]) >= 0.4 * np.hypot(*m.shape):
+            out.append(((int(xs[i]), int(ys[i])), (int(xs[j]), int(ys[j]))))
+    return out
+
+
+def unknown_rows(name, path, res, start, goal, n_queries, seeds):
+    """The unknown static map (a scene with only a [sensor]): per query, ``navigate`` on the known
+    map gives the reference time to goal; the loop on the empty map's lattice learns the map, every
+    query x seed of a map in one vmapped call per sensor and replanner."""
+    m, start, goal = maps.load_plan_map(path, start, goal, res)
+    r = planning_radius_px(DiffDrive(), m.resolution_m)
+    queries = queries_for(m, r, start, goal, n_queries)
+    known = [navigate(m, s, g) for s, g in queries]
+    empty = empty_like(m)
+    plans = [plan(empty, s, g, robot_radius=r, preset="safe", **unknown_map_settings(r)) for s, g in queries]
+    steps = max(get_preset("safe", p.problem).config.max_steps for p in plans)
+    # three times the known map's drives at 0.3 m/s (the slowest robot below), at least 1000 steps
+    horizon = max(horizon_for(np.asarray(k.plan.waypoints), m.resolution_m, NAVIGATE_PURSUIT, 0.1, True)
+                  for k in known)
+    rows = []
+    for sensor_name, sensor, speed in UNKNOWN_SENSORS:
+        pursuit = NAVIGATE_PURSUIT if speed is None else dataclasses.replace(NAVIGATE_PURSUIT, v_m_s=speed)
+        scene = Scene(sensor=sensor, map_shape=m.shape, resolution_m=m.resolution_m, source=f"[sensor] {sensor.kind}")
+        arr = scene.arrays(max_obstacles=1, max_waypoints=2, max_blocked=1)
+        for label, replanner, warm in UNKNOWN_LOOPS:
+            li = [loop_inputs(p, scene, m, robot=DiffDrive(), pursuit=pursuit, replanner=replanner,
+                              warm_start=warm, max_steps=steps, horizon=horizon) for p in plans]
+            cfg = li[0].config
+            assert all(x.config == cfg for x in li), "the queries' loop configs differ"
+            reps = [x for x in li for _ in range(seeds)]
+            graphs = stack_graphs([x.graph for x in reps])
+            stack = jax.tree.map(lambda *xs: jnp.stack(xs), *[(x.inflated, x.start_pose, x.params) for x in reps])
+            keys = jax.random.split(jax.random.key(0), len(reps))
+            dist = li[0].distance_px
+            run = jax.jit(jax.vmap(lambda g, st, k, d=dist, a=arr, c=cfg: run_loop(
+                g, st[0], d, jnp.float32(m.resolution_m), a, st[1], k, st[2], c)))
+            t = time.perf_counter()
+            jax.block_until_ready(run(graphs, stack, keys))
+            compile_s = time.perf_counter() - t
+            t = time.perf_counter()
+            out = jax.device_get(jax.block_until_ready(run(graphs, stack, keys)))
+            wall = time.perf_counter() - t
+            ref = np.repeat([k.time_to_goal_s if k.reached and not k.collided else np.nan for k in known], seeds)
+            clean = out.reached & ~out.collided
+            ratio = np.where(clean, out.time_to_goal_s / ref, np.nan)
+            ok = ratio[np.isfinite(ratio)]
+            rows.append([name, sensor_name, label, str(len(reps)), f"{100 * clean.mean():.0f}",
+                         f"{100 * out.collided.mean():.0f}",
+                         f"{np.median(ok):.2f}" if len(ok) else "-", f"{np.max(ok):.2f}" if len(ok) else "-",
+                         f"{100 * np.mean(ok <= 1.5):.0f}" if len(ok) else "-",
+                         f"{100 * np.median(out.sensed):.0f}", f"{np.mean(out.replans):.1f}",
+                         f"{wall:.1f}", f"{compile_s:.1f}"])
+            print(" | ".join(rows[-1]), flush=True)
     return rows
 
 
@@ -197,8 +354,10 @@ def main(argv=None):
     cases = [c for c in cases if args.map is None or args.map in c[0]]
     n_scenes = 4 if args.small else args.scenes
     t0 = time.perf_counter()
-    rows, cleans = [], {}
+    rows, cleans, unknown = [], {}, []
     for case in cases:
+        unknown += unknown_rows(*case, 2 if args.small else args.unknown_queries, 1 if args.small else args.unknown_seeds)
+    for case in [] if args.skip_scenes else cases:
         r, c = run_map(*case, n_scenes, 10 if args.small else None)
         rows += r
         for k, v in c.items():
@@ -207,6 +366,8 @@ def main(argv=None):
             print(" | ".join(row), flush=True)
     total = [["all", k, str(sum(len(x) for x in v)), f"{100 * np.concatenate(v).mean():.0f}"] for k, v in cleans.items()]
     bench = bench_replan(128 if args.small else 512, 1 if args.small else 5)
+    paired, _ = warm_vs_cold(128 if args.small else 512, 4 if args.small else 20, 1 if args.small else 5)
+    print(" | ".join(paired), flush=True)
     v = versions()
     head = ["map", "robot", "scenes", "reached, no collision %", "collided with a moving disc %",
             "collided with the static map %", "replans (mean)", "median min separation (cm)",
@@ -218,6 +379,21 @@ def main(argv=None):
             + "\n\nOne replan, standalone and jitted (the belief of one scan with 3 discs; best of 5 warm calls; "
             f"{ANTS} ants x {ITERS} iterations):\n\n"
             + _results.md_table(["map", "replanner", "one replan, warm (ms)", "compile (s)", "found a path"], bench)
+            + "\n\nWarm against cold replans at equal compute, paired (the office query's path, "
+            f"{4 if args.small else 20} poses along it in order, the scene's 3 discs seen; the warm chain feeds each "
+            "replan's pheromone to the next, the cold replan at the same pose and key starts from tau0; path cost = "
+            "length in px from the robot; pairs where all three found a path; times: median per call):\n\n"
+            + _results.md_table(["map", "ants x iterations", "pairs", "warm strictly better", "warm strictly worse",
+                                 "equal", "warm / cold, median", "cold / exact, median", "warm / exact, median",
+                                 "warm (ms)", "cold (ms)", "exact (ms)"], [paired])
+            + "\n\nThe unknown static map (a scene with only a `[sensor]`, no moving obstacles): the robot plans on the "
+            "empty map's lattice (`pipeline.scenes.unknown_map_settings`) and learns the map from its returns. "
+            f"{2 if args.small else args.unknown_queries} queries per map (the map's query above, then seeded far "
+            f"pairs) x {1 if args.small else args.unknown_seeds} seeds; the time ratio is against `navigate` on the "
+            "known map for the same query (runs that reached it without a collision):\n\n"
+            + _results.md_table(["map", "sensor", "replanner", "runs", "reached, no collision %", "collided %",
+                                 "time / known-map time, median", "max", "within 1.5x %", "map sensed, median %",
+                                 "replans (mean)", "all runs, warm (s)", "compile (s)"], unknown)
             + "\n")
     print(text)
     _results.write_results("dynamic", [(None, text)], (["robot", "reached, no collision %"],

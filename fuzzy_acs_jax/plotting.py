@@ -370,13 +370,18 @@ def _draw_scene_map(ax, run, t=None):
     for b in run.scene.blocked:
         if t is None or b.active(t):
             img[b.mask(occ.shape)] = (0.93, 0.55, 0.45)
-    img[occ] = 0.0
+    img[occ] = 0.0 if run.learnt is None else 0.72  # unknown map: the truth grey, what was learnt black
+    if run.learnt is not None:
+        img[run.learnt] = 0.0
+        ax.fill([], [], color=(0.72,) * 3, label="obstacle, never sensed")
+        ax.fill([], [], color="k", label="obstacle, learnt from the sensor")
     ax.imshow(img, origin="upper", interpolation="nearest")
     if run.scene.blocked:
         ax.fill([], [], color=(0.93, 0.55, 0.45), label="block (appears / disappears)")
     w = np.asarray(run.plan.waypoints, float) if run.plan.success else np.zeros((0, 2))
     if len(w):
-        ax.plot(w[:, 0], w[:, 1], "--", color="tab:green", lw=1.2, label="plan on the static map")
+        ax.plot(w[:, 0], w[:, 1], "--", color="tab:green", lw=1.2,
+                label="plan on the static map" if run.learnt is None else "first plan (the map unknown)")
     s, g = run.plan.problem.start_xy, run.plan.problem.goal_xy
     ax.plot(*s, "o", color="tab:blue", mec="k", ms=9, zorder=4, label="start")
     ax.plot(*g, "*", color="tab:orange", mec="k", ms=14, zorder=4, label="goal")
@@ -426,6 +431,8 @@ def plot_scene_run(run, path: str | None = None, *, dpi: int = 120, snapshots: i
     sep = _separation_m(run, tracks)
     if np.isfinite(sep).any():
         a1.plot(times, 100 * sep, color="tab:purple")
+    else:
+        a1.text(0.5, 0.5, "no moving discs", transform=a1.transAxes, ha="center", va="center")
     a1.axhline(0.0, color="red", lw=0.8)
     a1.set_ylabel("gap to nearest disc (cm)")
     a1.set_title("separation and speed")

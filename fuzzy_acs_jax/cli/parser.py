@@ -320,7 +320,8 @@ def _add_scene_args(n):
     g.add_argument("--scene", metavar="SCENE.toml",
                    help="drive through this scene (moving discs, blocks that appear and disappear): after planning "
                         "the static map the robot senses them with a 360-degree 4 m lidar, slows for discs predicted "
-                        "too close and replans; one XLA program. A scene with [sensor] (an unknown map) is not run yet")
+                        "too close and replans; one XLA program. With [sensor] in the scene the map is unknown: the "
+                        "robot plans on the empty map and learns the walls from that sensor")
     g.add_argument("--replanner", choices=("colony", "exact", "none"), default=None,
                    help="with --scene: colony (default; 10 ants x 10 iterations per replan), exact (the shortest path "
                         "on the belief's masked move graph, what an A* / D* Lite replanner gives) or none (plan once "

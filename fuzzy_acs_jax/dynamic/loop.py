@@ -11,8 +11,9 @@ keep their state.
 Perception is object-level (a project choice, documented in docs/dynamic.md): the sensor tells
 which disc or block a beam hit (``sensor.sense_objects``); a seen disc's position is its centre,
 its velocity the difference of two looks over their time apart; a block is known from the scan
-that sees it until a scan sees its area empty. The static map is known (scenes with a
-``[sensor]``, the unknown map, are not run by this loop yet).
+that sees it until a scan sees its area empty. The static map is known, or, with
+``LoopConfig.unknown_map`` (a scene with ``[sensor]``), learnt from the sensor's returns
+(:mod:`mapping`).
 
 The speed law: the robot scales its speed and turn rate by min(1, s / margin), s the smallest
 predicted separation from a seen disc over the next ``predict_s`` seconds (both moving at their
@@ -35,6 +36,15 @@ from ..graph import MoveGraph
 from ..pursuit import DiffDrive, PursuitConfig, PursuitParams, kinematics
 from ..pursuit.controller import controller, geometry, hypot, initial_state
 from ..util import check_choice, check_int, check_range, pytree_dataclass
+from .mapping import (
+    MapBelief,
+    disc_offsets,
+    empty_belief,
+    grid_blocked_moves,
+    path_hits_grid,
+    segment_hits_grid,
+    update_map,
+)
 from .replan import (
     UNREACHABLE,
     attach_start,
@@ -76,6 +86,12 @@ class LoopConfig:
         max_steps + 2: the pose, then the path's nodes). sensor: the SensorConfig. colony: its
         ColonyConfig (n_ants x n_iters = the work per replan).
       predict_s: the speed law's look-ahead [s].
+      unknown_map: the robot does not know the static map (a scene with ``[sensor]``): the graph
+        is built on the empty map, ``inflated`` is only the map's edge band, and the static map
+        is learnt from the sensor's returns (:mod:`mapping`), each stamped ``belief_radius_px``
+        wide (static: the planning radius), and masks the moves (``move_samples`` samples each;
+        the path ahead is checked with the same samples, so a new plan never triggers a replan
+        itself). A wall just learnt on the path ahead triggers a replan at once.
       record: keep every pose driven (``LoopResult.trace`` f32[horizon + 1, 3]; else f32[0, 3]):
         for one robot's figure, not for batches (under ``jax.vmap`` each step then selects the
         whole buffer).
@@ -94,14 +110,18 @@ class LoopConfig:
     check_px: float = 100.0
     predict_s: float = 2.0
     record: bool = False
+    unknown_map: bool = False
+    belief_radius_px: float = 0.0
+    move_samples: int = 32
 
     def __post_init__(self):
         check_choice("LoopConfig", "replanner", self.replanner, REPLANNERS)
         check_choice("LoopConfig", "replan", self.replan, TRIGGERS)
-        for name in ("period", "min_gap", "horizon", "max_replans"):
+        for name in ("period", "min_gap", "horizon", "max_replans", "move_samples"):
             check_int("LoopConfig", name, getattr(self, name), lo=1)
         check_range("LoopConfig", "check_px", self.check_px, 0.0, lo_open=True)
         check_range("LoopConfig", "predict_s", self.predict_s, 0.0)
+        check_range("LoopConfig", "belief_radius_px", self.belief_radius_px, 0.0, lo_open=self.unknown_map)
         if self.pursuit.max_waypoints != self.colony.max_steps + 2:
             raise ValueError(f"LoopConfig pursuit.max_waypoints must be colony.max_steps + 2 = "
                              f"{self.colony.max_steps + 2}, got {self.pursuit.max_waypoints}")
@@ -130,7 +150,9 @@ class LoopResult(NamedTuple):
     (the sum of the replans' path lengths) and ``replan_found`` (replans that found a path),
     ``path`` f32[W, 2] px and ``n_path`` (its valid rows): the last plan, from where it was made;
     ``trace`` f32[T, 3] the start pose then every pose driven (m, rad; valid rows ``steps + 1``;
-    T = horizon + 1 with ``LoopConfig.record``, else 0)."""
+    T = horizon + 1 with ``LoopConfig.record``, else 0); ``sensed`` the share of the map's cells
+    a beam passed or returned from (unknown map; NaN when the map is known), ``learnt`` the
+    :class:`mapping.MapBelief` at the end ([0, 0] arrays when the map is known)."""
 
     reached: jax.Array
     collided: jax.Array
@@ -147,6 +169,8 @@ class LoopResult(NamedTuple):
     path: jax.Array
     n_path: jax.Array
     trace: jax.Array
+    sensed: jax.Array
+    learnt: MapBelief
 
 
 class _Belief(NamedTuple):
@@ -180,6 +204,7 @@ class _Carry(NamedTuple):
     found: jax.Array
     key: jax.Array
     trace: jax.Array     # f32[T, 3] poses (T = 0 unless LoopConfig.record)
+    grid: MapBelief      # the learnt static map ([0, 0] arrays when it is known)
 
 
 def _update_belief(b: _Belief, pose_px, occupied, scene, t, cfg: SensorConfig) -> _Belief:
@@ -259,10 +284,14 @@ def _replan(c: _Carry, graph: MoveGraph, inflated, scene, res, params: LoopParam
     if config.replanner == "none":  # today's pipeline: one plan on the static map, nothing sensed
         on, discs = jnp.zeros_like(on), discs.at[:, 2].set(0.0)
     blocked = blocked_moves(graph, boxes, on, discs, params.radius_px)
+    if config.unknown_map:
+        blocked |= grid_blocked_moves(graph, c.grid.inflated, config.move_samples)
     ctg = cost_to_go(graph, blocked)
 
     def clear(a, b):
-        free = _segment_clear(inflated, a, b)
+        free = ~segment_hits_grid(c.grid.inflated, a, b, config.move_samples, a, params.radius_px) \
+            if config.unknown_map \
+            else _segment_clear(inflated, a, b)
         d_box = segment_box_distance(a[None], b[None], boxes)
         d_disc = segment_point_distance(a[None], b[None], discs[:, :2]) - discs[:, 2]
         return free & ~jnp.any((d_box < params.radius_px) & on) & \
@@ -317,13 +346,17 @@ def _drive(c: _Carry, dist, occupied, scene, res, params: LoopParams, config: Lo
         boxes, on, discs = _obstacles(d.belief, scene, t, res, params, d.pose[:2] / res, config.check_px)
         blocked = _path_blocked(d.path, d.n_valid, d.pose[:2] / res, boxes, on, discs, params.radius_px,
                                 config.check_px)
-        return jnp.where(d.stale, d.since >= config.period, (d.since >= config.min_gap) & blocked)
+        # a wall just learnt on the path: replan at once (min_gap spaces out replans for discs)
+        wall = path_hits_grid(d.grid.inflated, d.path, d.n_valid, d.pose[:2] / res, config.check_px,
+                              params.radius_px, config.move_samples) if config.unknown_map else jnp.bool_(False)
+        return jnp.where(d.stale, d.since >= config.period, ((d.since >= config.min_gap) & blocked) | wall)
 
     def body(x):
         d, state = x
         t = d.k * pc.dt
-        belief = _update_belief(d.belief, jnp.concatenate([d.pose[:2] / res, d.pose[2:]]), occupied, scene, t,
-                                config.sensor)
+        pose_px = jnp.concatenate([d.pose[:2] / res, d.pose[2:]])
+        belief = _update_belief(d.belief, pose_px, occupied, scene, t, config.sensor)
+        grid, key = _learn(d.grid, d.key, pose_px, occupied, scene, t, config)
         v, omega, _, new_state, _ = controller(d.pose, state, geo, pp, pc)
         scale = 1.0 if config.replanner == "none" else \
             _speed_scale(d.pose, v, belief, scene, t, res, r_robot, params, config.predict_s)
@@ -334,7 +367,7 @@ def _drive(c: _Carry, dist, occupied, scene, res, params: LoopParams, config: Lo
         hit = jnp.where(s < 0, 1, jnp.where(m < 0, 2, 0)).astype(jnp.int32)
         reached = (hypot(pose[0] - goal_m[0], pose[1] - goal_m[1]) <= pp.goal_radius_m) & d.has_path & (hit == 0)
         trace = d.trace.at[d.k + 1].set(pose) if config.record else d.trace
-        d = d._replace(k=d.k + 1, pose=pose, belief=belief, trace=trace, since=d.since + 1, reached=reached, hit=hit,
+        d = d._replace(k=d.k + 1, pose=pose, belief=belief, trace=trace, grid=grid, key=key, since=d.since + 1, reached=reached, hit=hit,
                        done=reached | (hit > 0), clear=jnp.minimum(d.clear, s), sep=jnp.minimum(d.sep, m),
                        dist=d.dist + hypot(pose[0] - d.pose[0], pose[1] - d.pose[1]))
         return d, new_state
@@ -347,7 +380,17 @@ def _drive(c: _Carry, dist, occupied, scene, res, params: LoopParams, config: Lo
     return d
 
 
-def _initial(graph: MoveGraph, distance_px, res, scene: SceneArrays, pose, key, params: LoopParams,
+def _learn(grid: MapBelief, key, pose_px, occupied, scene, t, config: LoopConfig):
+    """(the learnt map after a scan, the key): unchanged when the static map is known."""
+    if not config.unknown_map:
+        return grid, key
+    sub = None
+    if config.sensor.noise_px > 0:
+        key, sub = jax.random.split(key)
+    return update_map(grid, pose_px, occupied, scene, t, config.sensor, disc_offsets(config.belief_radius_px), sub), key
+
+
+def _initial(graph: MoveGraph, inflated, distance_px, res, scene: SceneArrays, pose, key, params: LoopParams,
              config: LoopConfig, pheromone: Pheromone | None = None) -> _Carry:
     """The loop's state before its first plan: the first scan's belief, nothing driven."""
     n, m_blocks = scene.disc_r_px.shape[0], scene.block_from.shape[0]
@@ -357,8 +400,11 @@ def _initial(graph: MoveGraph, distance_px, res, scene: SceneArrays, pose, key, 
     if pheromone is None:
         none = jnp.full(graph.nbr.shape, -jnp.inf, jnp.float32)
         pheromone = Pheromone(none, none, jnp.float32(0.0))
-    belief = _update_belief(belief, jnp.concatenate([pose[:2] / res, pose[2:]]), distance_px <= 0, scene, 0.0,
-                            config.sensor)
+    pose_px = jnp.concatenate([pose[:2] / res, pose[2:]])
+    belief = _update_belief(belief, pose_px, distance_px <= 0, scene, 0.0, config.sensor)
+    none = jnp.zeros((0, 0), bool)
+    grid = empty_belief(inflated) if config.unknown_map else MapBelief(none, none, none)
+    grid, key = _learn(grid, key, pose_px, distance_px <= 0, scene, 0.0, config)
     clear0, sep0 = _world(pose, 0.0, distance_px, scene, res, params.robot.footprint_radius_m)
     hit0 = jnp.where(clear0 < 0, 1, jnp.where(sep0 < 0, 2, 0)).astype(jnp.int32)
     return _Carry(k=jnp.int32(0), pose=pose, path=jnp.zeros((s + 2, 2)), n_valid=jnp.int32(2),
@@ -367,7 +413,7 @@ def _initial(graph: MoveGraph, distance_px, res, scene: SceneArrays, pose, key, 
                   dist=jnp.float32(0.0), replans=jnp.int32(0), rounds=jnp.int32(0), planned=jnp.bool_(False),
                   cost=jnp.float32(0.0), found=jnp.int32(0), key=key,
                   trace=jnp.zeros((config.horizon + 1, 3), jnp.float32).at[0].set(pose) if config.record
-                  else jnp.zeros((0, 3), jnp.float32))
+                  else jnp.zeros((0, 3), jnp.float32), grid=grid)
 
 
 def replan_once(graph: MoveGraph, inflated, distance_px, resolution_m, scene: SceneArrays, pose, key,
@@ -375,7 +421,7 @@ def replan_once(graph: MoveGraph, inflated, distance_px, resolution_m, scene: Sc
     """One plan from ``pose`` f32[3] (m, rad) with the belief of one scan there at t = 0, as the loop
     plans (for benchmarks and tests; traceable): (path f32[W, 2] px, its valid rows i32[], found
     bool[], the colony's pheromone afterwards: pass it back for a warm replan)."""
-    c = _initial(graph, distance_px, resolution_m, scene, pose, key, params, config, pheromone)
+    c = _initial(graph, inflated, distance_px, resolution_m, scene, pose, key, params, config, pheromone)
     c = _replan(c, graph, inflated, scene, resolution_m, params, config)
     return c.path, c.n_valid, ~c.stale, c.pheromone
 
@@ -387,10 +433,12 @@ def run_loop(graph: MoveGraph, inflated, distance_px, resolution_m, scene: Scene
 
     ``graph``: the move graph on the known static map (its start the robot's start); ``inflated``
     bool[H, W] that map inflated by the planning radius; ``distance_px`` its
-    ``maps.distance_field_px``. The goal is the graph's goal node."""
+    ``maps.distance_field_px`` (the truth collisions are measured on). With
+    ``config.unknown_map``, the graph and ``inflated`` are the empty map's (its edge band), and
+    ``distance_px`` still the true map's. The goal is the graph's goal node."""
     res = resolution_m
     occupied = distance_px <= 0
-    c = _initial(graph, distance_px, res, scene, start_pose, key, params, config)
+    c = _initial(graph, inflated, distance_px, res, scene, start_pose, key, params, config)
 
     def outer(c):
         c = _replan(c, graph, inflated, scene, res, params, config)
@@ -405,4 +453,6 @@ def run_loop(graph: MoveGraph, inflated, distance_px, resolution_m, scene: Scene
     return LoopResult(reached=c.reached, collided=c.hit > 0, collided_with=c.hit,
                       time_to_goal_s=jnp.where(c.reached, c.k * dt, jnp.nan), steps=c.k, distance_m=c.dist,
                       replans=c.replans, planned=c.planned, min_clearance_m=c.clear, min_separation_m=c.sep,
-                      replan_cost_px=c.cost, replan_found=c.found, path=c.path, n_path=c.n_valid, trace=c.trace)
+                      replan_cost_px=c.cost, replan_found=c.found, path=c.path, n_path=c.n_valid, trace=c.trace,
+                      sensed=jnp.mean(c.grid.observed) if config.unknown_map else jnp.float32(jnp.nan),
+                      learnt=c.grid)

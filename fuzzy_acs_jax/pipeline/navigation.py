@@ -21,7 +21,7 @@ import time
 from typing import Callable
 
 from .. import maps as maps_lib
-from ..dynamic import SceneError
+from ..graph.checks import _check_clear_local, _check_point
 from ..maps import check_resolution, load_plan_map
 from ..pursuit import FOLLOW_DEFAULTS, NAVIGATE_PURSUIT, DiffDrive, PursuitConfig, PursuitParams, regulation_on
 from ..pursuit.tuning import tune_for_path
@@ -30,7 +30,7 @@ from . import planning
 from .closed_loop import ClosedLoop, LoopParams
 from .following import check_segments, follow
 from .results import NavigateResult
-from .scenes import SceneRun, check_scene_options, drive_scene_loop, resolve_scene
+from .scenes import SceneRun, check_scene_options, drive_scene_loop, empty_like, resolve_scene, unknown_map_settings
 
 __all__ = ["navigate", "planning_radius_px"]
 
@@ -107,8 +107,9 @@ def navigate(
         with the replanning loop (:func:`dynamic.run_loop`, one XLA program) instead of following
         the plan blind, and the result is a :class:`SceneRun`. Checked against the map and the
         start (a disc or block on the robot at t = 0 is an error) before anything is planned.
-        Not with ``tune`` or ``closed_loop``; a scene with ``[sensor]`` (an unknown map) is not
-        run yet (an error).
+        Not with ``tune`` or ``closed_loop``. A scene with ``[sensor]`` is an unknown map: the
+        robot plans on the empty map (:func:`scenes.unknown_map_settings` unless spacing, radius
+        or nodes are given) and learns the static map from its sensor.
       replanner, warm_start, replan, period: the loop's choices with a scene: ``"colony"``
         (:data:`scenes.REPLAN_ANTS` x :data:`scenes.REPLAN_ITERS` per replan, its pheromone kept
         from one replan to the next, evaporated once, unless ``warm_start=False``), ``"exact"``
@@ -151,19 +152,21 @@ def navigate(
     m, start, goal = load_plan_map(map, start, goal, resolution_m)
     if robot_radius is None:
         robot_radius = planning_radius_px(robot, m.resolution_m)
+    plan_map = m
     if scene is not None:
         scene = resolve_scene(scene, m)
-        if not scene.known_map:
-            raise SceneError(f"{scene.source}: [sensor] (an unknown map) is not run by navigate yet; leave it out "
-                             "to drive with the static map known and the default lidar")
         scene.check_start(start, float(robot.footprint_radius_m))
+        if not scene.known_map:  # the robot plans on the empty map; start and goal must be free in truth
+            for name, xy in (("start", start), ("goal", goal)):
+                _check_clear_local(name, _check_point(name, xy, m), m.occupied, robot_radius)
+            plan_map, options = empty_like(m), {**unknown_map_settings(robot_radius), **options}
     t1 = time.perf_counter()
-    res = planning.plan(m, start, goal, resolution_m=resolution_m, robot_radius=robot_radius, progress=progress,
+    res = planning.plan(plan_map, start, goal, resolution_m=resolution_m, robot_radius=robot_radius, progress=progress,
                         closed_loop=loop, preset=preset, **options)
     t2 = time.perf_counter()
     if scene is not None:
         report("driving through the scene (compiling and running the replanning loop)")
-        run = drive_scene_loop(res, scene, robot=robot, pursuit=pursuit, dt=dt, horizon=horizon, mode=mode,
+        run = drive_scene_loop(res, scene, m, robot=robot, pursuit=pursuit, dt=dt, horizon=horizon, mode=mode,
                                integrator=integrator, regulated=regulated, replanner=replanner,
                                warm_start=warm_start, replan=replan, period=period,
                                seed=int(res.seed))

@@ -19,6 +19,7 @@ import dataclasses
 import math
 import os
 import time
+from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -28,13 +29,15 @@ from .. import maps as maps_lib
 from ..colony import get_preset
 from ..dynamic import COLLIDED_WITH, LoopConfig, Scene, load_scene, run_loop, scene_sensor
 from ..dynamic import LoopParams as SceneLoopParams
+from ..graph import MoveGraph
 from ..plotting import animate_scene_run, plot_scene_run
 from ..pursuit import DiffDrive, PursuitParams
 from ..util import check_bool, check_choice, check_int, finite_or_none, provenance, versions, write_json_atomic
 from .following import _resolve_config
 from .results import PlanResult
 
-__all__ = ["SceneRun", "drive_scene_loop", "resolve_scene", "REPLAN_ANTS", "REPLAN_ITERS", "REPLANNERS"]
+__all__ = ["SceneRun", "drive_scene_loop", "resolve_scene", "empty_like", "unknown_map_settings", "move_samples",
+           "LoopInputs", "loop_inputs", "REPLAN_ANTS", "REPLAN_ITERS", "REPLANNERS"]
 
 #: The colony's work per replan (ants x iterations) in the loop: small, a replan must be fast;
 #: ``experiments/dynamic.py`` measures the loop with it.
@@ -68,25 +71,30 @@ class SceneRun:
     """One robot driven through a scene by the replanning loop, and the verdict.
 
     Attributes:
-      plan: the static map's :class:`PlanResult` (the graph the loop masks).
-      scene: the :class:`dynamic.Scene`.
+      plan: the static map's :class:`PlanResult` (the graph the loop masks; on an unknown map,
+        a scene with ``[sensor]``, the empty map's).
+      scene: the :class:`dynamic.Scene`. map: the true static map driven on.
       metrics: ``reached`` (without a collision), ``collided``, ``collided_with`` (None,
         ``"static"`` or ``"moving"``), ``time_to_goal_s`` (None if not reached), ``distance_m``,
         ``replans`` (after the first plan), ``min_clearance_m`` (static map and blocks),
         ``min_separation_m`` (moving discs; a collision is a footprint overlap with either; None
         without discs), ``work_per_replan`` (ants x iterations; 0 for the exact search),
-        ``replans_found`` (replans that found a path), ``steps``.
+        ``sensed_share`` (the share of the map's cells a beam passed or returned from; None
+        when the map is known), ``replans_found`` (replans that found a path), ``steps``.
       poses_px: f64[T + 1, 3] the start pose, then every pose driven (x px, y px, heading rad).
       path_px: f64[P, 2] the last plan, from where it was made.
+      learnt: bool[H, W] the static map's cells the robot learnt occupied (None when known).
       settings: the loop's choices (replanner, warm_start, replan, period, n_ants, n_iters, seed,
         dt, horizon). robot, params: what drove. timing: seconds.
     """
 
     plan: PlanResult
     scene: Scene
+    map: maps_lib.OccupancyMap
     metrics: dict
     poses_px: np.ndarray
     path_px: np.ndarray
+    learnt: np.ndarray | None
     settings: dict
     robot: DiffDrive
     params: PursuitParams
@@ -97,10 +105,6 @@ class SceneRun:
         if name in metrics:
             return metrics[name]
         raise AttributeError(name)
-
-    @property
-    def map(self) -> maps_lib.OccupancyMap:
-        return self.plan.problem.map
 
     @property
     def times_s(self) -> np.ndarray:
@@ -139,7 +143,7 @@ class SceneRun:
         last plan, the static ``plan`` section (``PlanResult.to_json``), timing and provenance."""
         return {**self.metrics, "reason": self.reason, "resolution_m": float(self.map.resolution_m),
                 "settings": dict(self.settings),
-                "scene": {"source": self.scene.source, "moving_discs": len(self.scene.obstacles),
+                "scene": {"source": str(self.scene.source), "moving_discs": len(self.scene.obstacles),
                           "blocks": len(self.scene.blocked), "known_map": self.scene.known_map},
                 "trajectory": {"dt_s": self.settings["dt"], "poses_px": np.round(self.poses_px, 4).tolist()},
                 "last_path_px": np.round(self.path_px, 4).tolist(), "plan": self.plan.to_json(),
@@ -158,41 +162,99 @@ class SceneRun:
         animate_scene_run(self, path, **kwargs)
 
 
-def drive_scene_loop(plan: PlanResult, scene: Scene, *, robot: DiffDrive, pursuit: PursuitParams, dt=None,
+def move_samples(longest_px: float, radius_px: float) -> int:
+    """Samples per move against the learnt map: at most half the stamp's radius apart (a stamp
+    is a disc of that radius, so no sample skips one)."""
+    return max(2, int(math.ceil(2.0 * longest_px / max(radius_px, 1.0))) + 1)
+
+
+def unknown_map_settings(robot_radius_px: float) -> dict:
+    """The lattice the unknown map's graph is built with on the empty map, unless given: spacing
+    the robot radius (the thesis's rule), radius 4 spacings (about 50 moves a node: each move is
+    checked against the learnt map at every replan), the plain lattice (the empty map has no
+    passages to add nodes in)."""
+    spacing = max(1, int(round(robot_radius_px)))
+    return {"spacing": spacing, "radius": 4.0 * spacing, "nodes": "lattice"}
+
+
+def empty_like(m: maps_lib.OccupancyMap) -> maps_lib.OccupancyMap:
+    """The map the robot plans on when it does not know ``m``: as large, nothing blocked."""
+    return maps_lib.OccupancyMap(np.zeros(m.shape, bool), m.resolution_m, m.origin, source=f"{m.source} (unknown)")
+
+
+class LoopInputs(NamedTuple):
+    """What :func:`dynamic.run_loop` takes for one plan and scene, but the scene's arrays and the key."""
+
+    graph: MoveGraph
+    inflated: jax.Array
+    distance_px: jax.Array
+    start_pose: jax.Array
+    params: SceneLoopParams
+    config: LoopConfig
+
+
+def loop_inputs(plan: PlanResult, scene: Scene, truth: maps_lib.OccupancyMap, *, robot: DiffDrive,
+                pursuit: PursuitParams, dt=None, horizon=None, mode=None, integrator=None, regulated=None,
+                replanner: str = "colony", warm_start: bool = True, replan: str = "blocked", period: int = 20,
+                n_ants: int = REPLAN_ANTS, n_iters: int = REPLAN_ITERS, max_steps: int | None = None,
+                record: bool = False) -> LoopInputs:
+    """The loop's inputs for a plan that found a path: the colony of the plan's preset at ``n_ants``
+    x ``n_iters``, the follower's config as ``follow`` makes it (its ``max_waypoints`` the colony's
+    ``max_steps + 2``), the start pose heading along the plan's first segment, the distance field of
+    ``truth``; an unknown map (a scene with ``[sensor]``) learns it with the plan's radius.
+    ``max_steps`` (default the preset's for the plan) and ``horizon``: given, plans of several
+    queries share one config and batch into one program."""
+    prob = plan.problem
+    res = float(prob.map.resolution_m)
+    wp = np.asarray(plan.waypoints, np.float64)
+    pre = get_preset(plan.preset, prob)
+    ccfg = pre.config.replace(n_ants=n_ants, n_iters=n_iters, max_steps=max_steps or pre.config.max_steps)
+    pcfg = _resolve_config(None, wp, res, pursuit, dt, horizon, mode, integrator, regulated)
+    pcfg = dataclasses.replace(pcfg, max_waypoints=ccfg.max_steps + 2)
+    unknown = not scene.known_map
+    r = float(prob.robot_radius)
+    longest = float(np.max(np.asarray(prob.graph.step_len), initial=1.0))
+    cfg = LoopConfig(colony=ccfg, pursuit=pcfg, sensor=scene_sensor(scene), replanner=replanner, warm=warm_start,
+                     replan=replan, period=period, horizon=pcfg.horizon, record=record, unknown_map=unknown,
+                     belief_radius_px=r if unknown else 0.0, move_samples=move_samples(longest, r))
+    params = SceneLoopParams(pursuit=pursuit, robot=robot, colony=pre.params, radius_px=r)
+    heading = math.atan2(wp[1, 1] - wp[0, 1], wp[1, 0] - wp[0, 0]) if len(wp) > 1 else 0.0
+    s = prob.start_xy
+    pose = jnp.asarray([s[0] * res, s[1] * res, heading], jnp.float32)
+    dist = jnp.asarray(maps_lib.distance_field_px(truth.occupied), jnp.float32)
+    return LoopInputs(prob.graph, jnp.asarray(prob.inflated), dist, pose, params, cfg)
+
+
+def drive_scene_loop(plan: PlanResult, scene: Scene, occupancy: maps_lib.OccupancyMap | None = None, *, robot: DiffDrive, pursuit: PursuitParams, dt=None,
                      horizon=None, mode=None, integrator=None, regulated=None, replanner: str = "colony",
                      warm_start: bool = True, replan: str = "blocked", period: int = 20,
                      n_ants: int = REPLAN_ANTS, n_iters: int = REPLAN_ITERS, seed: int = 0) -> SceneRun:
     """Drives ``robot`` from the plan's start to its goal through ``scene`` (:func:`dynamic.run_loop`,
-    jitted, one call); a plan that found no path is a result with nothing driven."""
+    jitted, one call) on ``occupancy``, the true static map (default the plan's; for a scene with
+    ``[sensor]`` the plan is the empty map's, :func:`empty_like`); a plan that found no path is a
+    result with nothing driven."""
     check_scene_options(replanner, warm_start, replan, period)
     prob = plan.problem
+    truth = prob.map if occupancy is None else occupancy
     res = float(prob.map.resolution_m)
     settings = dict(replanner=replanner, warm_start=warm_start, replan=replan, period=period,
                     n_ants=n_ants, n_iters=n_iters, seed=seed)
     start = np.asarray(prob.start_xy, np.float64)
     if not plan.success:
         none = dict(reached=False, collided=False, collided_with=None, time_to_goal_s=None, distance_m=0.0,
-                    replans=0, min_clearance_m=None, min_separation_m=None, work_per_replan=0, replans_found=0,
-                    steps=0)
-        return SceneRun(plan, scene, none, np.array([[start[0], start[1], 0.0]]), np.zeros((0, 2)),
+                    replans=0, min_clearance_m=None, min_separation_m=None, work_per_replan=0, sensed_share=None,
+                    replans_found=0, steps=0)
+        return SceneRun(plan, scene, truth, none, np.array([[start[0], start[1], 0.0]]), np.zeros((0, 2)), None,
                         {**settings, "dt": 0.1 if dt is None else dt, "horizon": 0}, robot, pursuit,
                         {"plan_s": plan.timing.get("total_s", 0.0), "loop_s": 0.0})
-    wp = np.asarray(plan.waypoints, np.float64)
-    pre = get_preset(plan.preset, prob)
-    ccfg = pre.config.replace(n_ants=n_ants, n_iters=n_iters)
-    pcfg = _resolve_config(None, wp, res, pursuit, dt, horizon, mode, integrator, regulated)
-    pcfg = dataclasses.replace(pcfg, max_waypoints=ccfg.max_steps + 2)
-    cfg = LoopConfig(colony=ccfg, pursuit=pcfg, sensor=scene_sensor(scene), replanner=replanner, warm=warm_start,
-                     replan=replan, period=period, horizon=pcfg.horizon, record=True)
-    params = SceneLoopParams(pursuit=pursuit, robot=robot, colony=pre.params, radius_px=float(prob.robot_radius))
-    heading = math.atan2(wp[1, 1] - wp[0, 1], wp[1, 0] - wp[0, 0]) if len(wp) > 1 else 0.0
-    pose = jnp.asarray([start[0] * res, start[1] * res, heading], jnp.float32)
-    arr = scene.arrays()
     t = time.perf_counter()
-    dist = jnp.asarray(maps_lib.distance_field_px(prob.map.occupied), jnp.float32)
-    run = jax.jit(lambda a, k: run_loop(prob.graph, jnp.asarray(prob.inflated), dist, jnp.float32(res), a, pose, k,
-                                        params, cfg))
-    out = jax.device_get(jax.block_until_ready(run(arr, jax.random.key(seed))))
+    li = loop_inputs(plan, scene, truth, robot=robot, pursuit=pursuit, dt=dt, horizon=horizon, mode=mode,
+                     integrator=integrator, regulated=regulated, replanner=replanner, warm_start=warm_start,
+                     replan=replan, period=period, n_ants=n_ants, n_iters=n_iters, record=True)
+    pcfg, unknown = li.config.pursuit, li.config.unknown_map
+    run = jax.jit(lambda a, k: run_loop(li.graph, li.inflated, li.distance_px, jnp.float32(res), a, li.start_pose, k,
+                                        li.params, li.config))
+    out = jax.device_get(jax.block_until_ready(run(scene.arrays(), jax.random.key(seed))))
     loop_s = time.perf_counter() - t
     steps = int(out.steps)
     poses = np.asarray(out.trace[: steps + 1], np.float64)
@@ -205,7 +267,9 @@ def drive_scene_loop(plan: PlanResult, scene: Scene, *, robot: DiffDrive, pursui
                    min_clearance_m=finite_or_none(out.min_clearance_m),
                    min_separation_m=finite_or_none(out.min_separation_m),
                    work_per_replan=n_ants * n_iters if replanner == "colony" else 0,
-                   replans_found=int(out.replan_found), steps=steps)
+                   sensed_share=finite_or_none(out.sensed), replans_found=int(out.replan_found), steps=steps)
     path = np.asarray(out.path[: int(out.n_path)], np.float64)
-    return SceneRun(plan, scene, metrics, poses_px, path, {**settings, "dt": pcfg.dt, "horizon": pcfg.horizon},
+    learnt = np.asarray(out.learnt.occupied) if unknown else None
+    return SceneRun(plan, scene, truth, metrics, poses_px, path, learnt,
+                    {**settings, "dt": pcfg.dt, "horizon": pcfg.horizon},
                     robot, pursuit, {"plan_s": plan.timing.get("total_s", 0.0), "loop_s": loop_s})

@@ -82,8 +82,8 @@ def test_the_loop_end_to_end(setup):
     for i, name in enumerate(("door", "cross")):
         one = _get(f(scenes[name], keys[i]))
         for field in one._fields:  # counts and flags equal; float metrics to float32 rounding (fusion)
-            np.testing.assert_allclose(getattr(batch, field)[i], getattr(one, field), rtol=1e-6, atol=1e-6,
-                                       err_msg=f"{name} {field}")
+            for b_leaf, o_leaf in zip(jax.tree.leaves(getattr(batch, field)), jax.tree.leaves(getattr(one, field))):
+                np.testing.assert_allclose(b_leaf[i], o_leaf, rtol=1e-6, atol=1e-6, err_msg=f"{name} {field}")
         assert int(batch.steps[i]) == int(one.steps) and int(batch.replans[i]) == int(one.replans)
 
     cfg = PursuitConfig(horizon=600, dt=0.1, regulated=True, max_waypoints=pc.max_waypoints)
