@@ -1,21 +1,26 @@
-"""Navigation among moving obstacles (issue 21): generated scenes and the no-replanning baseline.
+"""Navigation among moving obstacles and on unknown maps (issue 21): generated scenes, the replanning
+loop against its baselines, the unknown static map, one replan's time, warm against cold replans.
 
 Usage:
-    python experiments/dynamic.py [--scenes 20] [--small] [--results docs/results | --no-results]
+    python experiments/dynamic.py [--scenes 20] [--unknown-queries 4] [--unknown-seeds 3] [--small]
+                                  [--map NAME] [--skip-scenes] [--results docs/results | --no-results]
 
 On three maps (the built-in map's thesis query; the shared ROS map ``turtlebot3_world`` 216 144
 -> 204 223 at 5 cm; the repo's MovingAI ``arena`` 41 8 -> 9 40 at 5 cm per cell), ``navigate``
 with its defaults (the safe preset, ``NAVIGATE_PURSUIT``) plans and drives the static map once;
 its path and its mean speed seed ``--scenes`` scenes per map (``dynamic.random_scene``, seed k:
 1 + k mod 5 discs of 20 cm at 30-100 % of the robot's mean speed, each timed to cross the path
-within 2 s of when the robot gets there). Every scene is then driven along that fixed path with the same
-controller (``dynamic.drive_scene``, all scenes of a map in one ``jax.vmap`` call): today's
-plan-then-follow, the no-replanning baseline.
+within 2 s of when the robot gets there). Every scene is driven, all scenes of a map in one
+``jax.vmap`` call: along that fixed path (``dynamic.drive_scene``, today's plan-then-follow), and
+through the loop (``dynamic.run_loop``) with no replanning, exact replanning and colony replanning
+(10 ants x 10 iterations, warm and cold).
 
-Reported per map: scenes, the share reaching the goal without a collision, colliding with a moving
-disc or with the static map, the median smallest separation from the discs; the batched drive's
-warm wall time (compile apart) and robot steps per second. The replanning loop (sense, belief,
-replan, follow) and its other baselines are not built yet, so their rows are absent.
+Then: one replan on a generated 512^2 office floor, standalone and jitted; warm against cold
+replans at equal compute along that floor's path (:func:`warm_vs_cold`); and the unknown static map
+(:func:`unknown_rows`: a 360-beam 4 m lidar and the thesis's ir5, per map the query above and
+seeded far pairs, each against ``navigate``'s time on the known map). Nothing here was tuned on
+these scenes or queries; the loop's settings were fixed while building it on the built-in map's
+thesis query (seed 0) and ``examples/scenes/crossing.toml``.
 """
 from __future__ import annotations
 
@@ -396,9 +401,15 @@ def main(argv=None):
                                  "replans (mean)", "all runs, warm (s)", "compile (s)"], unknown)
             + "\n")
     print(text)
-    _results.write_results("dynamic", [(None, text)], (["robot", "reached, no collision %"],
-                                                      [[r[1], r[3]] for r in total]),
-                           title="Navigation among moving obstacles", folder=_results.results_folder(args, args.small),
+    head = [[f"moving discs, {r[1]}", r[2], r[3]] for r in total if "no replanning" not in r[1]]
+    for sensor_name, _, _ in UNKNOWN_SENSORS[:2]:  # the unknown map, pooled over the maps, at 1 m/s
+        for label, _, _ in UNKNOWN_LOOPS[:1]:
+            rs = [r for r in unknown if r[1] == sensor_name and r[2] == label]
+            runs = sum(int(r[3]) for r in rs)
+            share = sum(int(r[3]) * float(r[4]) for r in rs) / max(runs, 1)
+            head.append([f"unknown map, {sensor_name}, {label}", str(runs), f"{share:.0f}"])
+    _results.write_results("dynamic", [(None, text)], (["robot", "runs", "reached, no collision %"], head),
+                           title="Navigation among moving obstacles and on unknown maps", folder=_results.results_folder(args, args.small),
                            script=__file__, argv=argv)
 
 

@@ -6,6 +6,7 @@ import sys
 
 from .. import __version__
 from ..colony import COSTS, PRESETS
+from ..dynamic import REPLANNERS, TRIGGERS
 from ..graph import NODE_CHOICES
 from ..pipeline import PLAN_DEFAULTS
 from ..pursuit import NAVIGATE_PURSUIT, THESIS_PURSUIT
@@ -322,11 +323,11 @@ def _add_scene_args(n):
                         "the static map the robot senses them with a 360-degree 4 m lidar, slows for discs predicted "
                         "too close and replans; one XLA program. With [sensor] in the scene the map is unknown: the "
                         "robot plans on the empty map and learns the walls from that sensor")
-    g.add_argument("--replanner", choices=("colony", "exact", "none"), default=None,
+    g.add_argument("--replanner", choices=REPLANNERS, default=None,
                    help="with --scene: colony (default; 10 ants x 10 iterations per replan), exact (the shortest path "
                         "on the belief's masked move graph, what an A* / D* Lite replanner gives) or none (plan once "
                         "and drive blind: the baseline)")
-    g.add_argument("--replan", choices=("blocked", "period"), default=None,
+    g.add_argument("--replan", choices=TRIGGERS, default=None,
                    help="with --scene: replan when the path ahead is blocked (default) or every --period steps")
     g.add_argument("--period", type=_int_in("--period", 1, 100_000), default=None, metavar="STEPS",
                    help="with --scene: control steps between replans for --replan period, and between retries after "

@@ -116,10 +116,12 @@ def grid_blocked_moves(graph: MoveGraph, inflated, n_samples: int):
 def path_hits_grid(inflated, path, n_valid, pose_px, check_px, skip_px, n_samples: int = 48):
     """Whether a segment of ``path`` f32[W, 2] ahead of the robot (from the segment nearest to it
     on) and within ``check_px`` of it crosses the inflated belief (not counting within
-    ``skip_px`` of the robot)."""
+    ``skip_px`` of the robot). The first segment, from where the plan was made to its first node,
+    is not checked: it was checked then, and the robot may have planned from inside the band of a
+    wall it had just learnt (checked again as it moves, it would trigger a replan every step)."""
     a, b = path[:-1], path[1:]
     valid = jnp.arange(a.shape[0]) < n_valid - 1
     to_robot = segment_point_distance(a, b, pose_px)
     here = jnp.argmin(jnp.where(valid, to_robot, jnp.inf))
-    near = valid & (to_robot < check_px) & (jnp.arange(a.shape[0]) >= here)
+    near = valid & (to_robot < check_px) & (jnp.arange(a.shape[0]) >= jnp.maximum(here, 1))
     return jnp.any(near & segment_hits_grid(inflated, a, b, n_samples, pose_px, skip_px))

@@ -27,7 +27,7 @@ import numpy as np
 
 from .. import maps as maps_lib
 from ..colony import get_preset
-from ..dynamic import COLLIDED_WITH, LoopConfig, Scene, load_scene, run_loop, scene_sensor
+from ..dynamic import COLLIDED_WITH, REPLANNERS, TRIGGERS, LoopConfig, Scene, load_scene, run_loop, scene_sensor
 from ..dynamic import LoopParams as SceneLoopParams
 from ..graph import MoveGraph
 from ..plotting import animate_scene_run, plot_scene_run
@@ -37,13 +37,11 @@ from .following import _resolve_config
 from .results import PlanResult
 
 __all__ = ["SceneRun", "drive_scene_loop", "resolve_scene", "empty_like", "unknown_map_settings", "move_samples",
-           "LoopInputs", "loop_inputs", "REPLAN_ANTS", "REPLAN_ITERS", "REPLANNERS"]
+           "LoopInputs", "loop_inputs", "REPLAN_ANTS", "REPLAN_ITERS"]
 
 #: The colony's work per replan (ants x iterations) in the loop: small, a replan must be fast;
 #: ``experiments/dynamic.py`` measures the loop with it.
 REPLAN_ANTS, REPLAN_ITERS = 10, 10
-#: ``replanner`` choices of :func:`drive_scene_loop` (``dynamic.REPLANNERS``).
-REPLANNERS = ("colony", "exact", "none")
 
 
 def resolve_scene(scene, occupancy: maps_lib.OccupancyMap) -> Scene:
@@ -62,7 +60,7 @@ def check_scene_options(replanner: str, warm: bool, replan: str, period: int) ->
     """The loop's choices, checked before anything is planned (one message each)."""
     check_choice("navigate", "replanner", replanner, REPLANNERS)
     check_bool("navigate", "warm_start", warm)
-    check_choice("navigate", "replan", replan, ("blocked", "period"))
+    check_choice("navigate", "replan", replan, TRIGGERS)
     check_int("navigate", "period", period, lo=1, hi=100_000)
 
 

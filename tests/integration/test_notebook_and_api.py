@@ -9,7 +9,7 @@ import fuzzy_acs_jax as fa
 from conftest import REPO, TEST_XLA_OPT
 
 NOTEBOOKS = os.path.join(REPO, "notebooks")
-NOTEBOOK_NAMES = ("01_plan_and_follow.ipynb", "02_thesis_chapter4.ipynb", "03_studies.ipynb")
+NOTEBOOK_NAMES = ("01_plan_and_follow.ipynb", "02_thesis_chapter4.ipynb", "03_studies.ipynb", "04_dynamic.ipynb")
 
 #: appended to a notebook before it runs: what it must leave behind
 _CHECKS = {"01_plan_and_follow.ipynb": "assert p.success and f.reached and not f.collided"}
