@@ -92,11 +92,12 @@ def _mark(grid, ix, iy, keep):
     return grid.at[jnp.where(inside, iy, h), jnp.where(inside, ix, 0)].set(True, mode="drop")
 
 
-def segment_hits_grid(grid, a, b, n: int, skip_at=None, skip_px=0.0):
+def segment_hits_grid(grid, a, b, n: int, skip_at=None, skip_px=0.0, from_t=None):
     """bool[...]: whether any of ``n`` samples of each segment a-b (f32[..., 2] px, both ends
     included) lies on a True pixel of ``grid`` bool[H, W] (off the map: not a hit; the edge band
     of the inflated belief covers it); samples within ``skip_px`` of ``skip_at`` f32[2] (the
-    robot, which may stand in the band it has just learnt) do not count."""
+    robot, which may stand in the band it has just learnt) and, with ``from_t`` f32[...], those
+    at or before that fraction of their segment do not count."""
     h, w = grid.shape
     ts = jnp.linspace(0.0, 1.0, n)
     p = a[..., None, :] + ts[:, None] * (b - a)[..., None, :]  # [..., n, 2]
@@ -104,6 +105,8 @@ def segment_hits_grid(grid, a, b, n: int, skip_at=None, skip_px=0.0):
     inside = (ix >= 0) & (ix < w) & (iy >= 0) & (iy < h)
     if skip_at is not None:
         inside &= jnp.hypot(p[..., 0] - skip_at[0], p[..., 1] - skip_at[1]) > skip_px
+    if from_t is not None:
+        inside &= ts > from_t[..., None]
     return jnp.any(inside & grid[jnp.clip(iy, 0, h - 1), jnp.clip(ix, 0, w - 1)], axis=-1)
 
 
@@ -114,14 +117,18 @@ def grid_blocked_moves(graph: MoveGraph, inflated, n_samples: int):
 
 
 def path_hits_grid(inflated, path, n_valid, pose_px, check_px, skip_px, n_samples: int = 48):
-    """Whether a segment of ``path`` f32[W, 2] ahead of the robot (from the segment nearest to it
-    on) and within ``check_px`` of it crosses the inflated belief (not counting within
-    ``skip_px`` of the robot). The first segment, from where the plan was made to its first node,
-    is not checked: it was checked then, and the robot may have planned from inside the band of a
-    wall it had just learnt (checked again as it moves, it would trigger a replan every step)."""
+    """Whether the path ahead of the robot (``path`` f32[W, 2]: on the segment nearest to it, past
+    its projection; the later segments within ``check_px`` of it) crosses the inflated belief,
+    not counting within ``skip_px`` of the robot. What lies behind the robot is not checked: it
+    may have planned from inside the band of a wall it had just learnt, and that stretch, checked
+    again as it drives off it, would trigger a replan every step."""
     a, b = path[:-1], path[1:]
-    valid = jnp.arange(a.shape[0]) < n_valid - 1
+    k = jnp.arange(a.shape[0])
+    valid = k < n_valid - 1
     to_robot = segment_point_distance(a, b, pose_px)
     here = jnp.argmin(jnp.where(valid, to_robot, jnp.inf))
-    near = valid & (to_robot < check_px) & (jnp.arange(a.shape[0]) >= jnp.maximum(here, 1))
-    return jnp.any(near & segment_hits_grid(inflated, a, b, n_samples, pose_px, skip_px))
+    d = b[here] - a[here]
+    t_here = jnp.clip(jnp.dot(pose_px[:2] - a[here], d) / jnp.maximum(jnp.dot(d, d), 1e-9), 0.0, 1.0)
+    from_t = jnp.where(k == here, t_here, -1.0)
+    near = valid & (to_robot < check_px) & (k >= here)
+    return jnp.any(near & segment_hits_grid(inflated, a, b, n_samples, pose_px, skip_px, from_t))
