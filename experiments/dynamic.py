@@ -288,18 +288,21 @@ UNKNOWN_LOOPS = (("colony, warm", "colony", True), ("exact", "exact", True))
 
 
 def queries_for(m, r_px, start, goal, n, seed=20_000):
-    """The case's query, then seeded far pairs (at least 40 % of the map's diagonal apart) in the
-    free space the case's start is in (the inflated map's component)."""
+    """The case's query, then seeded far pairs (at least 40 % of the diagonal of the free space's
+    bounding box apart) in the free space the case's start is in (the inflated map's component)."""
     free = ~maps.inflate(m.occupied, r_px + 1.0)
     lab, _ = ndimage.label(free)
     ys, xs = np.nonzero(lab == lab[start[1], start[0]])
+    far = 0.4 * np.hypot(xs.max() - xs.min(), ys.max() - ys.min())
     rng = np.random.default_rng(seed)
     out = [(tuple(start), tuple(goal))]
-    while len(out) < n:
+    for _ in range(100_000):
+        if len(out) == n:
+            return out
         i, j = rng.integers(len(xs), size=2)
-        if np.hypot(xs[i] - xs[j], ys[i] - ys[j]) >= 0.4 * np.hypot(*m.shape):
+        if np.hypot(xs[i] - xs[j], ys[i] - ys[j]) >= far:
             out.append(((int(xs[i]), int(ys[i])), (int(xs[j]), int(ys[j]))))
-    return out
+    raise RuntimeError(f"queries_for: no {n} far pairs in {m.source}")
 
 
 def unknown_rows(name, path, res, start, goal, n_queries, seeds):
