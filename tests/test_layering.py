@@ -189,3 +189,16 @@ def test_files_fit_in_a_head():
         long_functions += [f"{name}.{n.name}" for n in ast.walk(ast.parse(src))
                            if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef)) and _body_lines(n) > 80]
     assert long_files == [] and long_functions == []
+
+
+def test_importing_the_package_starts_no_xla_backend():
+    """A jnp value made at import would start the backend before a study process's
+    ``jax.distributed.initialize`` (which then refuses to run)."""
+    import subprocess
+    import sys
+
+    code = ("import fuzzy_acs_jax, fuzzy_acs_jax.cli\n"
+            "from jax._src import xla_bridge as xb\n"
+            "started = xb.backends_are_initialized() if hasattr(xb, 'backends_are_initialized') else bool(xb._backends)\n"
+            "assert not started, 'importing fuzzy_acs_jax started the XLA backend'\n")
+    subprocess.run([sys.executable, "-c", code], check=True)

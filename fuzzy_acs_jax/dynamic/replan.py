@@ -14,6 +14,7 @@ import dataclasses
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from ..colony import ColonyConfig, Params, init, result, run
 from ..colony.pheromone import Pheromone
@@ -22,7 +23,9 @@ from ..graph import MoveGraph
 __all__ = ["segment_box_distance", "segment_point_distance", "blocked_moves", "masked_graph", "cost_to_go",
            "exact_path", "attach_start", "colony_replan", "warm_pheromone"]
 
-UNREACHABLE = jnp.float32(1e9)
+#: The cost-to-go of a node the goal cannot be reached from (a NumPy scalar: a jnp one at import
+#: would start the XLA backend before a study's jax.distributed.initialize).
+UNREACHABLE = np.float32(1e9)
 
 
 def segment_point_distance(a, b, p):
