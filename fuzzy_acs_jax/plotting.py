@@ -9,7 +9,7 @@ import numpy as np
 from . import maps as maps_lib
 
 __all__ = ["plot_plan", "draw_map", "draw_pheromone", "plot_follow", "animate_follow", "pose_clearance_m", "plot_scene_run",
-           "animate_scene_run"]
+           "animate_scene_run", "scene_frames"]
 
 
 _PHEROMONE = (0.0, 0.55, 0.6)  # teal: apart from the paths (red, green), start (blue) and goal (orange)
@@ -446,22 +446,35 @@ def plot_scene_run(run, path: str | None = None, *, dpi: int = 120, snapshots: i
     return fig
 
 
-def animate_scene_run(run, path: str, *, fps: int = 15, max_frames: int = 120, dpi: int = 80):
+def scene_frames(run, max_frames: int = 120) -> np.ndarray:
+    """int[F]: the pose indices a scene run's animation shows (evenly spaced, first and last)."""
+    return np.linspace(0, len(run.poses_px) - 1, min(max_frames, len(run.poses_px))).round().astype(int)
+
+
+def animate_scene_run(run, path: str, *, beams=None, fps: int = 15, max_frames: int = 120, dpi: int = 80):
     """A GIF of a run through a scene: the robot, the discs, the blocks active at each time, the
-    trajectory so far (Pillow)."""
+    trajectory so far, the last plan, and with ``beams`` f32[F, B, 2] (each frame's beam ends, px,
+    for :func:`scene_frames`' frames) the sensor's beams (Pillow)."""
     plt = _plt()
     from matplotlib.patches import Circle
     from PIL import Image
 
     p, times, res = run.poses_px, run.times_s, run.map.resolution_m
-    frames = np.linspace(0, len(p) - 1, min(max_frames, len(p))).round().astype(int)
+    frames = scene_frames(run, max_frames)
     tracks = _disc_tracks(run, times[frames])
     images = []
     fig, ax = plt.subplots(figsize=(7, 6.0), dpi=dpi)
     for n, i in enumerate(frames):
         ax.clear()
         _draw_scene_map(ax, run, t=float(times[i]))
+        if beams is not None:
+            ends = np.asarray(beams[n])
+            xs = np.stack([np.full(len(ends), p[i, 0]), ends[:, 0], np.full(len(ends), np.nan)], 1).ravel()
+            ys = np.stack([np.full(len(ends), p[i, 1]), ends[:, 1], np.full(len(ends), np.nan)], 1).ravel()
+            ax.plot(xs, ys, "-", color="tab:red", lw=0.4, alpha=0.35, label="sensor beams")
         ax.plot(p[: i + 1, 0], p[: i + 1, 1], "-", color="tab:blue", lw=1.5, label="trajectory")
+        if len(run.path_px) > 1 and n == len(frames) - 1:
+            ax.plot(run.path_px[:, 0], run.path_px[:, 1], "-.", color="tab:red", lw=1.2, label="last plan")
         ax.add_patch(Circle((p[i, 0], p[i, 1]), float(run.robot.footprint_radius_m) / res, color="tab:blue",
                             alpha=0.5))
         for k, o in enumerate(run.scene.obstacles):

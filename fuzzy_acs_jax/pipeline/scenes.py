@@ -27,10 +27,21 @@ import numpy as np
 
 from .. import maps as maps_lib
 from ..colony import get_preset
-from ..dynamic import COLLIDED_WITH, REPLANNERS, TRIGGERS, LoopConfig, Scene, load_scene, run_loop, scene_sensor
+from ..dynamic import (
+    COLLIDED_WITH,
+    REPLANNERS,
+    TRIGGERS,
+    LoopConfig,
+    Scene,
+    beam_endpoints,
+    load_scene,
+    run_loop,
+    scene_sensor,
+    sense,
+)
 from ..dynamic import LoopParams as SceneLoopParams
 from ..graph import MoveGraph
-from ..plotting import animate_scene_run, plot_scene_run
+from ..plotting import animate_scene_run, plot_scene_run, scene_frames
 from ..pursuit import DiffDrive, PursuitParams
 from ..util import check_bool, check_choice, check_int, finite_or_none, provenance, versions, write_json_atomic
 from .following import _resolve_config
@@ -155,9 +166,23 @@ class SceneRun:
         and its last plan (one figure). Returns the matplotlib Figure."""
         return plot_scene_run(self, path, **kwargs)
 
-    def gif(self, path: str, **kwargs) -> None:
-        """An animation of the robot and the discs (Pillow GIF)."""
-        animate_scene_run(self, path, **kwargs)
+    def beams_px(self, frames) -> np.ndarray:
+        """f32[F, B, 2]: where the sensor's beams ended (px) at the poses ``frames`` int[F], on the
+        true world at those times (:func:`dynamic.sense`, noise-free, vmapped over the frames)."""
+        cfg, arr = scene_sensor(self.scene), self.scene.arrays()
+        occ = jnp.asarray(self.map.occupied)
+        poses = jnp.asarray(self.poses_px[frames], jnp.float32)
+        times = jnp.asarray(self.times_s[frames], jnp.float32)
+
+        def one(pose, t):
+            return beam_endpoints(pose, sense(pose, occ, arr, t, cfg)[0], cfg)
+
+        return np.asarray(jax.vmap(one)(poses, times))
+
+    def gif(self, path: str, *, max_frames: int = 120, **kwargs) -> None:
+        """An animation of the robot, its sensor's beams, the discs and the blocks (Pillow GIF)."""
+        beams = self.beams_px(scene_frames(self, max_frames))
+        animate_scene_run(self, path, beams=beams, max_frames=max_frames, **kwargs)
 
 
 def move_samples(longest_px: float, radius_px: float) -> int:

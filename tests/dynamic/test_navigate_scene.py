@@ -40,6 +40,14 @@ def test_navigate_through_a_scene(tmp_path):
     assert len(d["trajectory"]["poses_px"]) == run.steps + 1 and d["plan"]["success"]
     run.plot(str(tmp_path / "run.png"))
     assert os.path.getsize(tmp_path / "run.png") > 10_000
+    # the GIF's beams: every beam ends within the sensor's range of its pose, 5 frames
+    frames = plotting.scene_frames(run, 5)
+    ends = run.beams_px(frames)
+    reach = np.hypot(*(ends - run.poses_px[frames][:, None, :2]).transpose(2, 0, 1)) * res
+    assert ends.shape[:2] == (5, 360) and reach.max() <= 4.0 + 1e-3 and reach.min() > 0
+    run.gif(str(tmp_path / "run.gif"), max_frames=5)
+    from PIL import Image
+    assert Image.open(tmp_path / "run.gif").n_frames == 5
 
 
 BAD = [
