@@ -55,7 +55,13 @@ from fuzzy_acs_jax.dynamic import (  # noqa: E402
 )
 from fuzzy_acs_jax.graph import stack_graphs  # noqa: E402
 from fuzzy_acs_jax.pipeline import planning_radius_px  # noqa: E402
-from fuzzy_acs_jax.pipeline.scenes import empty_like, loop_inputs, unknown_map_settings  # noqa: E402
+from fuzzy_acs_jax.pipeline.scenes import (  # noqa: E402
+    REPLAN_ANTS,
+    REPLAN_ITERS,
+    empty_like,
+    loop_inputs,
+    unknown_map_settings,
+)
 from fuzzy_acs_jax.pursuit import NAVIGATE_PURSUIT, DiffDrive, horizon_for, pad_path  # noqa: E402
 from fuzzy_acs_jax.util import versions  # noqa: E402
 
@@ -67,8 +73,8 @@ CASES = (
     ("arena (MovingAI, 5 cm)", os.path.join(HERE, "..", "examples", "maps", "arena.map"), 0.05, (41, 8), (9, 40)),
 )
 MAX_OBSTACLES = 5
-#: the colony's work per replan (ants x iterations) in the loop
-ANTS, ITERS = 10, 10
+#: the colony's work per replan (ants x iterations) in the loop: navigate's
+ANTS, ITERS = REPLAN_ANTS, REPLAN_ITERS
 #: (row label, LoopConfig replanner, warm)
 LOOPS = (("loop: no replanning (colony plan once)", "none", True), ("loop: exact replanning", "exact", True),
          ("loop: colony replanning, warm", "colony", True), ("loop: colony replanning, cold", "colony", False))

@@ -55,6 +55,7 @@ from .replan import (
     masked_graph,
     segment_box_distance,
     segment_point_distance,
+    segments_ahead,
 )
 from .scene import SceneArrays
 from .sensor import SensorConfig, sense_objects
@@ -237,14 +238,11 @@ def _path_blocked(path, n_valid, pose_px, boxes, on, discs, radius_px, check_px)
     """Whether a segment of the path ahead of the robot (from the one nearest to it on) and within
     ``check_px`` of it passes within the planning radius of a known block or a seen disc."""
     a, b = path[:-1], path[1:]
-    valid = jnp.arange(a.shape[0]) < n_valid - 1
-    to_robot = segment_point_distance(a, b, pose_px)
-    here = jnp.argmin(jnp.where(valid, to_robot, jnp.inf))
-    near = (to_robot < check_px) & (jnp.arange(a.shape[0]) >= here)
+    near, _ = segments_ahead(path, n_valid, pose_px, check_px)
     d_box = segment_box_distance(a[:, None], b[:, None], boxes)  # [W-1, M]
     d_disc = segment_point_distance(a[:, None], b[:, None], discs[:, :2]) - discs[:, 2]
     hit = jnp.any((d_box < radius_px) & on, axis=1) | jnp.any((d_disc < radius_px) & (discs[:, 2] > 0), axis=1)
-    return jnp.any(hit & valid & near)
+    return jnp.any(hit & near)
 
 
 def _speed_scale(pose, v, b: _Belief, scene, t, res, robot_r, params: LoopParams, predict_s):

@@ -19,7 +19,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..graph import MoveGraph
-from .replan import segment_point_distance
+from .replan import segments_ahead
 from .scene import SceneArrays
 from .sensor import SensorConfig, _disc_range, _hits_static
 from .world import disc_positions, in_blocks
@@ -123,12 +123,8 @@ def path_hits_grid(inflated, path, n_valid, pose_px, check_px, skip_px, n_sample
     may have planned from inside the band of a wall it had just learnt, and that stretch, checked
     again as it drives off it, would trigger a replan every step."""
     a, b = path[:-1], path[1:]
-    k = jnp.arange(a.shape[0])
-    valid = k < n_valid - 1
-    to_robot = segment_point_distance(a, b, pose_px)
-    here = jnp.argmin(jnp.where(valid, to_robot, jnp.inf))
+    near, here = segments_ahead(path, n_valid, pose_px, check_px)
     d = b[here] - a[here]
     t_here = jnp.clip(jnp.dot(pose_px[:2] - a[here], d) / jnp.maximum(jnp.dot(d, d), 1e-9), 0.0, 1.0)
-    from_t = jnp.where(k == here, t_here, -1.0)
-    near = valid & (to_robot < check_px) & (k >= here)
+    from_t = jnp.where(jnp.arange(a.shape[0]) == here, t_here, -1.0)
     return jnp.any(near & segment_hits_grid(inflated, a, b, n_samples, pose_px, skip_px, from_t))

@@ -20,7 +20,7 @@ from ..colony import ColonyConfig, Params, init, result, run
 from ..colony.pheromone import Pheromone
 from ..graph import MoveGraph
 
-__all__ = ["segment_box_distance", "segment_point_distance", "blocked_moves", "masked_graph", "cost_to_go",
+__all__ = ["segment_box_distance", "segment_point_distance", "segments_ahead", "blocked_moves", "masked_graph", "cost_to_go",
            "exact_path", "attach_start", "colony_replan", "warm_pheromone"]
 
 #: The cost-to-go of a node the goal cannot be reached from (a NumPy scalar: a jnp one at import
@@ -34,6 +34,18 @@ def segment_point_distance(a, b, p):
     t = jnp.clip(jnp.sum((p - a) * ab, -1) / jnp.maximum(jnp.sum(ab * ab, -1), 1e-12), 0.0, 1.0)
     q = a + t[..., None] * ab
     return jnp.hypot(*jnp.moveaxis(p - q, -1, 0))
+
+
+def segments_ahead(path, n_valid, pose_px, check_px):
+    """(ahead bool[W - 1], here i32[]): the valid segments of ``path`` f32[W, 2] from the one nearest
+    to the robot at ``pose_px`` on that lie within ``check_px`` of it, and that nearest one's index
+    (what a replan trigger looks at)."""
+    a, b = path[:-1], path[1:]
+    k = jnp.arange(a.shape[0])
+    to_robot = segment_point_distance(a, b, pose_px)
+    valid = k < n_valid - 1
+    here = jnp.argmin(jnp.where(valid, to_robot, jnp.inf))
+    return valid & (to_robot < check_px) & (k >= here), here
 
 
 def _point_box_distance(p, box):
