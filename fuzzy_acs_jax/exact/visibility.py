@@ -121,16 +121,34 @@ def _candidates(problem, xy: np.ndarray, step: float | None, near: float, corner
 
 
 def _near_path(points: np.ndarray, xy: np.ndarray, near: float) -> np.ndarray:
-    """The points f [n, 2] that may lie within ``near`` px of the polyline ``xy``: those within
-    ``near`` + 0.3 px of one of its points every <= 0.5 px (a k-d tree), a superset of the
-    exact test :func:`_project` makes on them (time: the points near the path, not the map)."""
+    """The points f [n, 2] that may lie within ``near`` px of the polyline ``xy``: those in or
+    next to a grid cell (side ``near`` + 0.3 px, or coarser on a long path) that holds one of the
+    polyline's points every <= 0.5 px: a superset of those within ``near`` + 0.3 px of one, and so
+    of the exact test :func:`_project` makes on them (time: the points near the path, not the map;
+    no k-d tree: scipy.spatial's import alone is 0.4-0.6 s of a command)."""
     if len(points) == 0:
         return points
-    from scipy.spatial import cKDTree
-
     dense = _resample(xy, 0.5) if len(xy) > 1 else xy
-    d, _ = cKDTree(dense).query(points, distance_upper_bound=near + 0.3)
-    return points[np.isfinite(d)]
+    lo = dense.min(0)
+    cell = max(near + 0.3, float((dense.max(0) - lo).max()) / NEAR_CELLS, 1e-3)
+    dc = np.floor((dense - lo) / cell).astype(np.int64) + 1      # a border cell on each side
+    cw, ch = int(dc[:, 0].max()) + 2, int(dc[:, 1].max()) + 2
+    hit = np.zeros((ch, cw), dtype=bool)
+    hit[dc[:, 1], dc[:, 0]] = True
+    grown = hit.copy()
+    for dy in (-1, 0, 1):
+        for dx in (-1, 0, 1):
+            grown[max(dy, 0):ch + min(dy, 0), max(dx, 0):cw + min(dx, 0)] |= \
+                hit[max(-dy, 0):ch + min(-dy, 0), max(-dx, 0):cw + min(-dx, 0)]
+    pc = np.floor((points - lo) / cell).astype(np.int64) + 1
+    inside = (pc[:, 0] >= 0) & (pc[:, 0] < cw) & (pc[:, 1] >= 0) & (pc[:, 1] < ch)
+    keep = np.zeros(len(points), dtype=bool)
+    keep[inside] = grown[pc[inside, 1], pc[inside, 0]]
+    return points[keep]
+
+
+#: :func:`_near_path`'s grid has at most this many cells a side.
+NEAR_CELLS = 2048
 
 
 #: The shortcut's smallest default arc-length window, px (:func:`shortcut` ``window``: by default

@@ -97,11 +97,19 @@ def _stencil(spacing: int, radius: float) -> _Stencil:
 
 
 def _stencil_targets(nodes: _Nodes, offsets: np.ndarray) -> np.ndarray:
-    """int64 [n, n_off]: the lattice node at ``anchor + offset`` of every node, -1 = none / blocked."""
+    """int64 [n, n_off]: the lattice node at ``anchor + offset`` of every node, -1 = none / blocked.
+
+    One flat gather from the lattice index padded with -1 (an anchor may sit one lattice step past
+    the last row or column: ``rint`` of the map's last pixel), the same table as testing each
+    target's bounds."""
     gj, gi = nodes.lat_index.shape
-    tgt = nodes.anchor[:, None, :] + offsets[None, :, :]  # [n, n_off, 2] (i, j)
-    in_grid = (tgt[..., 0] >= 0) & (tgt[..., 0] < gi) & (tgt[..., 1] >= 0) & (tgt[..., 1] < gj)
-    return np.where(in_grid, nodes.lat_index[np.clip(tgt[..., 1], 0, gj - 1), np.clip(tgt[..., 0], 0, gi - 1)], -1)
+    p = int(np.abs(offsets).max(initial=0)) + 1
+    padded = np.full((gj + 2 * p, gi + 2 * p), -1, dtype=np.int64)
+    padded[p:p + gj, p:p + gi] = nodes.lat_index
+    wp = gi + 2 * p
+    at = (nodes.anchor[:, 1] + p) * wp + nodes.anchor[:, 0] + p                  # [n]
+    step = offsets[:, 1].astype(np.int64) * wp + offsets[:, 0].astype(np.int64)  # [n_off]
+    return padded.ravel()[at[:, None] + step[None, :]]
 
 
 def _lattice_moves(nodes: _Nodes, stencil: _Stencil, free_pad: np.ndarray, pad: int, spacing: int,
@@ -152,13 +160,25 @@ class _Full(NamedTuple):
 
 
 def _pairs_within(a: np.ndarray, b: np.ndarray, radius: float):
-    """(i, j) int64: every pair of points a[i], b[j] at most ``radius`` (+ 1e-6) apart, by a k-d tree."""
+    """(i, j) int64: every pair of points a[i], b[j] at most ``radius`` (+ 1e-6) apart: by brute
+    force for few pairs (a query's start and goal against a base's extra nodes: scipy.spatial's
+    import alone is 0.4 s of a command), else by a k-d tree; the same pairs (integer points: the
+    distances are exact), row-major by (i, j)."""
     if len(a) == 0 or len(b) == 0:
         return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    if len(a) * len(b) <= BRUTE_PAIRS:
+        d = np.sqrt((((a[:, None, :] - b[None, :, :]).astype(np.float64)) ** 2).sum(-1))
+        i, j = np.nonzero(d <= radius + 1e-6)
+        return i.astype(np.int64), j.astype(np.int64)
     from scipy.spatial import cKDTree
 
     near = cKDTree(a).sparse_distance_matrix(cKDTree(b), radius + 1e-6, output_type="coo_matrix")
-    return near.row.astype(np.int64), near.col.astype(np.int64)
+    order = np.lexsort((near.col, near.row))
+    return near.row[order].astype(np.int64), near.col[order].astype(np.int64)
+
+
+#: :func:`_pairs_within` tests every pair up to this many.
+BRUTE_PAIRS = 1 << 20
 
 
 #: ``nodes="corners"``: a corner and a lattice point are joined only within this many spacings (the
