@@ -183,8 +183,12 @@ def _add_planning_args(p, preset: str = _D["preset"]):
     p.add_argument("--preset", default=preset, choices=PRESETS,
                    help=f"named settings (default: {preset}; safe: the default under the clearance cost, paths that "
                         "keep off the obstacles)")
-    p.add_argument("--ants", type=_positive_int("--ants"), help="ants per iteration, >= 1 (preset: 10)")
-    p.add_argument("--iters", type=_positive_int("--iters"), help="iterations, >= 1 (preset: 100)")
+    p.add_argument("--ants", type=_positive_int("--ants"),
+                   help="ants per iteration, >= 1 (default: the preset's 10; 20 under the default preset on any map "
+                        "but the built-in one)")
+    p.add_argument("--iters", type=_positive_int("--iters"),
+                   help="iterations, >= 1 (default: the preset's 100; 20 under the default preset on any map but the "
+                        "built-in one)")
     p.add_argument("--max-steps", type=_int_in("--max-steps", 1, MAX_STEPS_LIMIT,
                                                 " (a path never needs more moves than the lattice has nodes)"),
                    help=f"waypoint cap: moves per ant, 1 to {MAX_STEPS_LIMIT} (preset rule: max(10, 2h + 2), "

@@ -49,12 +49,22 @@ from .closed_loop import ClosedLoop, LoopParams
 from .planner import cached_base, graph_cache_dir
 from .results import PlanResult
 
-__all__ = ["Planner", "plan_closed_loop", "plan", "plan_problem", "REFINE_MODES", "PLAN_DEFAULTS"]
+__all__ = ["Planner", "plan_closed_loop", "plan", "plan_problem", "REFINE_MODES", "PLAN_DEFAULTS", "MAP_COLONY"]
 
 
 #: ``refine=`` values: off, the exact shortcut only, shortcut then the smooth pass (True = "continuous").
 REFINE_MODES = (False, "shortcut", "continuous", True)
 
+
+#: The colony's budget on any map but the built-in one, where ``n_ants`` / ``n_iters`` are not
+#: given, under the presets of :data:`MAP_COLONY_PRESETS` (the built-in map keeps the preset's 10
+#: ants x 100 iterations, tuned there). On a derived lattice the best path is within about 1.5 %
+#: of its final length after a few iterations and ``refine`` takes every such path to about the
+#: same any-angle length: 20 x 20 walks cost a third of the time of 10 x 100 for refined paths
+#: within 1 % (``experiments/colony_budget.py``, chosen on map seed 3; bench_scale reports seed 7).
+MAP_COLONY = {"n_ants": 20, "n_iters": 20}
+#: The presets :data:`MAP_COLONY` applies to (the thesis's and the closed loop's keep their own).
+MAP_COLONY_PRESETS = ("default",)
 
 #: From this many pixels a planner tells its progress callback the build's estimate first.
 BIG_MAP_PIXELS = 4_000_000
@@ -369,6 +379,8 @@ def plan(
         n_nodes - 1 moves a walk without revisits can make). Not given, the preset's cap is rounded
         up to its size class (quarter octaves: at most 25 % more; 10 stays 10), so that, with the
         graph padded to its class, a similar query on another map reuses the compiled colony.
+        Not given, on any map but the built-in one the ``default`` preset runs
+        :data:`MAP_COLONY` (20 ants x 20 iterations; ``problem.chosen`` says so).
       progress: ``f(text)`` told what is being done; a long colony run then reports every tenth
         of its iterations (same results).
       refine: refine the colony's best path after the run (:func:`refine.refine_path`): False
@@ -453,6 +465,11 @@ def _plan_on(planner: Planner, start, goal, *, cost: str = "length", preset: str
     pre = get_preset(preset, prob, cost=cost)
     params = pre.params.replace(**values)
     changes = {k: v for k, v in (("n_ants", n_ants), ("n_iters", n_iters), ("max_steps", max_steps)) if v is not None}
+    budget = {}
+    if not planner.builtin and preset in MAP_COLONY_PRESETS and closed_loop is None:  # MAP_COLONY
+        budget = {k: v for k, v in MAP_COLONY.items() if k not in changes}
+        changes.update(budget)
+        prob = dataclasses.replace(prob, chosen={**(prob.chosen or {}), **budget})
     if max_steps is None:  # the preset's cap, up to its size class: a similar query reuses the program
         changes["max_steps"] = min(round_shape(pre.config.max_steps, 8, "quarter")[0],
                                    max(prob.n_nodes - 1, pre.config.max_steps))

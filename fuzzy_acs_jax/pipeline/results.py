@@ -193,8 +193,10 @@ class PlanResult:
         scale = ", at " + scale_text(self.problem.map.resolution_m, self.problem.robot_radius)
         chosen = self.problem.chosen or {}
         if chosen:  # the lattice settings a planner derived from the map (not given)
+            names = {"n_ants": "ants", "n_iters": "iterations"}  # counts; the lattice's lengths are px
             scale += ", chosen for this map: " + ", ".join(
-                f"{k} {v!r}" if isinstance(v, str) else f"{k} {v:g} px" for k, v in chosen.items())
+                f"{k} {v!r}" if isinstance(v, str) else f"{names[k]} {v}" if k in names else f"{k} {v:g} px"
+                for k, v in chosen.items())
         if not self.success:
             return f"no path: {self.reason}{scale} ({timing})"
         if self.refined is None:
