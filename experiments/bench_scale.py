@@ -23,6 +23,10 @@ query between the free pixels nearest two opposite map corners. Shared maps: AR0
 Anya's optimum from ``joined_AR0500SR.csv``; Anya's ends are pixel corners, the planner's pixel
 centres, so that ratio is the exact one within about 1.5 px over the path's length) and the AWS
 small warehouse (ROS map, 2 cm, ``navigate`` with its 20 cm robot).
+
+Bad input (``--bad-input-size``, default 4000): ``fuzzy-acs plan`` on a 4000^2 office floor with a
+start inside an obstacle, a start off the map, a goal the robot does not fit at, and a build over
+the memory budget: each must exit with code 2 and a one-line error within 2 s of the process's start.
 """
 from __future__ import annotations
 
@@ -189,6 +193,46 @@ def measure(case, folder, i):
                 over_anya=(length / anya) if anya else None, astar_s=astar_s)
 
 
+def bad_input_cases(folder, size: int, seed: int):
+    """(what, argv tail, map path) of the bad-input rows on a ``size``^2 office floor at 5 cm (a ROS
+    map): a start inside an obstacle, a start off the map, a goal the 40 cm robot does not fit at
+    (free, but within its radius of a wall), and a build over the memory budget (spacing 1 on the
+    whole floor, the default budget)."""
+    m = maps.office_map(size, size, seed=seed)
+    path = maps.save_ros_yaml(os.path.join(folder, f"office-{size}-s{seed}.yaml"), m)
+    rr = maps.default_robot_radius(m)
+    s, g = _far_pair(m, rr)
+    wall = np.argwhere(m.occupied)[len(np.argwhere(m.occupied)) // 2][::-1]
+    free = ~m.occupied
+    tight = np.argwhere(free & maps.inflate(m.occupied, rr))[0][::-1]  # free, but the robot does not fit
+    xy = lambda p: [str(int(v)) for v in p]  # noqa: E731
+    return path, [
+        ("start inside an obstacle", ["--start", *xy(wall), "--goal", *xy(g)]),
+        ("start off the map", ["--start", str(size + 10), "5", "--goal", *xy(g)]),
+        ("goal too close to a wall for the robot", ["--start", *xy(s), "--goal", *xy(tight)]),
+        ("over the memory budget (--spacing 1)", ["--start", *xy(s), "--goal", *xy(g), "--spacing", "1"]),
+    ]
+
+
+def bad_input(folder, size: int, seed: int):
+    """Rows (case, exit code, wall s from the process's start, peak RSS GB, the error's first line)."""
+    path, todo = bad_input_cases(folder, size, seed)
+    rows = []
+    for what, tail in todo:
+        env = dict(os.environ, FUZZY_ACS_COMPILE_CACHE=os.path.join(folder, "cache-bad"))
+        t = time.perf_counter()
+        proc = subprocess.Popen([sys.executable, "-m", "fuzzy_acs_jax.cli", "plan", path, *tail],
+                                env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        _, status, usage = os.wait4(proc.pid, 0)
+        wall = time.perf_counter() - t
+        err = proc.stderr.read().decode().strip().splitlines()
+        proc.stderr.close()
+        line = next((x for x in err if "error" in x.lower()), err[-1] if err else "")
+        rows.append((what, os.waitstatus_to_exitcode(status), f"{wall:.2f}", f"{usage.ru_maxrss / 2 ** 20:.2f}",
+                     line.replace("|", "/")[:240]))
+    return rows
+
+
 HEADER = ("map", "format", "robot r (px)", "command and flags", "nodes", "slots", "build s (graph s)", "compile s",
           "colony s", "refine s", "whole cold s", "whole warm s", "peak RSS GB", "found", "length / 8-conn. opt.",
           "length / any-angle opt.", "8-conn. Dijkstra s")
@@ -209,22 +253,34 @@ def main(argv=None):
     ap.add_argument("--office-sizes", type=int, nargs="*", default=[2048], help="office floors at 5 cm (ROS maps), px a side")
     ap.add_argument("--no-shared", dest="shared", action="store_false", help="leave out the shared maps")
     ap.add_argument("--seed", type=int, default=7, help="the generated maps' seed (not one tuned on)")
+    ap.add_argument("--bad-input-size", type=int, default=4000,
+                    help="the bad-input rows' office floor, px a side (0: none)")
     ap.add_argument("--small", action="store_true", help="tiny settings (the test)")
     _results.add_args(ap)
     args = ap.parse_args(argv)
     if args.small:
         args.sizes, args.maze_sizes, args.office_sizes, args.shared = [], [], [160], False
-    rows = []
+        args.bad_input_size = min(args.bad_input_size, 160)
+    rows, bad = [], []
     with tempfile.TemporaryDirectory() as folder:
         for i, case in enumerate(cases(args, folder)):
             print(f"[{i + 1}] {case[0]} ...", file=sys.stderr, flush=True)
             rows.append(row(measure(case, folder, i)))
+        if args.bad_input_size:
+            print(f"bad input on a {args.bad_input_size}^2 office floor ...", file=sys.stderr, flush=True)
+            bad = bad_input(folder, args.bad_input_size, args.seed)
     with _results.recorded() as rec:
         v = versions()
         print(f"## Whole commands, cold and warm ({v['device']}, {os.cpu_count()} cores, jax {v['jax']}, "
               f"numpy {v['numpy']}, python {v['python']})")
         print()
         print(_results.md_table(HEADER, rows))
+        if bad:
+            print()
+            print(f"## Bad input: `fuzzy-acs plan` on a {args.bad_input_size}^2 office floor at 5 cm (ROS map, 40 cm "
+                  "robot), a fresh process each, wall time from its start")
+            print()
+            print(_results.md_table(("case", "exit code", "wall s", "peak RSS GB", "what it says"), bad))
     head = [(r[0], r[3], r[10], r[11], r[12], r[13], r[14]) for r in rows]
     _results.write_results("bench_scale", [(None, rec.getvalue())],
                            (("map", "command and flags", "cold s", "warm s", "peak RSS GB", "found", "length / 8-conn. opt."), head),
