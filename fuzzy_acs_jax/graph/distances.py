@@ -171,8 +171,14 @@ def _cost_to_go_host(nbr, step_len, goal: int) -> np.ndarray:
         p = pred[reached]
         slot = np.argmax(nbr[reached] == p[:, None], axis=1)
         tree = step32[reached, slot]
-        for v, q, length in zip(reached.tolist(), p.tolist(), tree.tolist()):  # parents come first
-            d[v] = np.float32(length) + d[q]
+        # d[v] = fl(tree[v] + d[parent]) from the goal down, a tree level at a time (the same f32
+        # sums as node by node in Dijkstra's order: each needs only its parent's)
+        depth = _tree_depth(pred, reached, n)
+        by_level = np.argsort(depth[reached], kind="stable")
+        bounds_l = np.searchsorted(depth[reached][by_level], np.arange(1, int(depth[reached].max(initial=0)) + 2))
+        for lo_, hi_ in zip(bounds_l[:-1].tolist(), bounds_l[1:].tolist()):
+            e = by_level[lo_:hi_]
+            d[reached[e]] = tree[e] + d[p[e]]
     active = np.nonzero(np.isfinite(d))[0]
     changed = np.zeros(n, dtype=bool)
     while active.size:
@@ -187,6 +193,21 @@ def _cost_to_go_host(nbr, step_len, goal: int) -> np.ndarray:
         active = np.nonzero(changed)[0]
         changed[active] = False
     return d
+
+
+def _tree_depth(pred: np.ndarray, reached: np.ndarray, n: int) -> np.ndarray:
+    """int64 [n]: each reached node's depth in the shortest-path tree ``pred`` (scipy's
+    predecessors, < 0 at the root), by pointer jumping (log2 of the depth rounds); 0 elsewhere."""
+    up = np.arange(n)
+    up[reached] = pred[reached]
+    hop = np.zeros(n, dtype=np.int64)
+    hop[reached] = 1
+    while True:
+        nxt = up[up]
+        if np.array_equal(nxt, up):
+            return hop
+        hop = hop + hop[up]
+        up = nxt
 
 
 def _graph_cost_to_go(nbr, step_len, goal_node: int) -> np.ndarray:

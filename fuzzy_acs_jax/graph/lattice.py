@@ -310,12 +310,14 @@ def _compact(full: _Full):
     n_off = n_full - 1
     rows, cols = np.nonzero(full.ok)  # row-major: by row, then column
     tgt = full.nbr[rows, cols]
-    key = np.where(cols < n_off, cols, n_off + full.n_extra)  # the goal slot after every extra node
-    rows = np.concatenate([rows, full.ext_src])
-    key = np.concatenate([key, n_off + full.ext_k])
-    tgt = np.concatenate([tgt, n - full.n_extra + full.ext_k])
-    stencil_col = np.concatenate([cols, -np.ones(len(full.ext_src), np.int64)])
-    order = np.lexsort((key, rows))
+    goal = cols == n_off  # the goal slot, after every extra node
+    # each row's stencil slots (by column), then its moves into extra nodes (``ext_src`` is sorted by
+    # (source, extra)), then its goal slot: three runs sorted by row, merged by a stable sort on the
+    # row alone (timsort merges the runs; the order of a lexsort on (row, slot key))
+    rows = np.concatenate([rows[~goal], full.ext_src, rows[goal]])
+    tgt = np.concatenate([tgt[~goal], n - full.n_extra + full.ext_k, tgt[goal]])
+    stencil_col = np.concatenate([cols[~goal], -np.ones(len(full.ext_src), np.int64), cols[goal]])
+    order = np.argsort(rows, kind="stable")
     rows, tgt, stencil_col = rows[order], tgt[order], stencil_col[order]
     counts = np.bincount(rows, minlength=n)
     k_real = max(int(counts.max()) if n else 1, 1)
