@@ -64,24 +64,34 @@ def _corners_near(inflated: np.ndarray, contact: str, xy: np.ndarray, near: floa
     return convex_corners(inflated[y0:y1, x0:x1], contact) + np.array([x0, y0], dtype=np.float64)
 
 
-def _project(points: np.ndarray, xy: np.ndarray, s_vert: np.ndarray):
-    """(distance to the polyline, arc length of the nearest point) for points f [n, 2]."""
+def _project(points: np.ndarray, xy: np.ndarray, s_vert: np.ndarray, near: float = math.inf):
+    """(distance to the polyline, arc length of the nearest point) for points f [n, 2], exact for
+    every point within ``near`` px of it (the others may read inf: a block of segments is measured
+    only from the points inside its bounding box grown by ``near``, and a point outside it is
+    farther than ``near`` from all of them, so it cannot be, or tie, the nearest one of a point
+    within ``near``). Blocks of 64 segments: time follows the points near each piece of the path."""
     a, b = xy[:-1], xy[1:]
     ab = b - a
     l2 = np.maximum((ab ** 2).sum(1), 1e-12)
     best_d = np.full(len(points), np.inf)
     best_s = np.zeros(len(points))
-    for k0 in range(0, len(a), 256):  # [n, <=256] blocks
-        sl = slice(k0, k0 + 256)
-        t = np.clip(((points[:, None, :] - a[None, sl]) * ab[None, sl]).sum(-1) / l2[None, sl], 0.0, 1.0)
-        near = a[None, sl] + t[..., None] * ab[None, sl]
-        d = np.hypot(*(points[:, None, :] - near).transpose(2, 0, 1))
+    for k0 in range(0, len(a), 64):
+        sl = slice(k0, k0 + 64)
+        lo = np.minimum(a[sl], b[sl]).min(0) - near
+        hi = np.maximum(a[sl], b[sl]).max(0) + near
+        idx = np.nonzero(((points >= lo) & (points <= hi)).all(1))[0] if math.isfinite(near) else np.arange(len(points))
+        if len(idx) == 0:
+            continue
+        p = points[idx]
+        t = np.clip(((p[:, None, :] - a[None, sl]) * ab[None, sl]).sum(-1) / l2[None, sl], 0.0, 1.0)
+        foot = a[None, sl] + t[..., None] * ab[None, sl]
+        d = np.hypot(*(p[:, None, :] - foot).transpose(2, 0, 1))
         k = d.argmin(1)
-        dk = d[np.arange(len(points)), k]
-        better = dk < best_d
+        dk = d[np.arange(len(p)), k]
+        better = dk < best_d[idx]
         seg_len = np.sqrt(l2[sl])
-        best_s = np.where(better, s_vert[sl][k] + t[np.arange(len(points)), k] * seg_len[k], best_s)
-        best_d = np.where(better, dk, best_d)
+        best_s[idx] = np.where(better, s_vert[sl][k] + t[np.arange(len(p)), k] * seg_len[k], best_s[idx])
+        best_d[idx] = np.where(better, dk, best_d[idx])
     return best_d, best_s
 
 
@@ -109,7 +119,7 @@ def _candidates(problem, xy: np.ndarray, step: float | None, near: float, corner
         lo, hi = xy.min(0) - near - 1, xy.max(0) + near + 1
         c = _near_path(corners[((corners >= lo) & (corners <= hi)).all(1)], xy, near)
         if len(c):
-            d, sc = _project(c, xy, s_vert)
+            d, sc = _project(c, xy, s_vert, near)
             keep = d <= near
             eps = min(1e-6, total * 1e-9)
             pts.append(c[keep]), s.append(np.clip(sc[keep], eps, total - eps))
