@@ -83,6 +83,7 @@ def _wavefront_host(blocked, goal_xy, contact: str = "forbidden") -> np.ndarray:
     # from q it reaches q + (dy, dx). The blocked border keeps every push on the grid.
     pushes = [(dy * width + dx, ok.ravel(), cost) for dy, dx, ok, cost in _wave_moves(free, contact, np)]
     active = np.array([goal], dtype=np.int64)
+    last = np.zeros(free.size, dtype=np.int64)  # scratch: which entry of this round's list wrote a pixel last
     while active.size:
         targets, values = [], []
         for off, ok, cost in pushes:
@@ -93,7 +94,11 @@ def _wavefront_host(blocked, goal_xy, contact: str = "forbidden") -> np.ndarray:
         t, v = np.concatenate(targets), np.concatenate(values)
         before = d[t]
         np.minimum.at(d, t, v)
-        active = np.unique(t[d[t] < before])
+        fell = t[d[t] < before]
+        # the pixels whose distance fell, each once (its last entry; the order of a round's pushes
+        # does not matter: ``minimum.at`` is a minimum), in time of the list, not of the map
+        last[fell] = np.arange(len(fell))
+        active = fell[last[fell] == np.arange(len(fell))]
     return d.reshape(free.shape)[1:-1, 1:-1]
 
 
