@@ -67,4 +67,7 @@ class ColonyResult(NamedTuple):
     tau: jax.Array
 
 
-compile_cache.register_result_type(ColonyResult)  # plan()'s traced program is kept on disk
+# plan()'s traced programs are kept on disk: the one-call colony's result, and the chunked run's
+# state and metrics (a run that reports its progress)
+for _cls in (ColonyResult, ColonyState, IterationMetrics, Pheromone, BestPath):
+    compile_cache.register_result_type(_cls)

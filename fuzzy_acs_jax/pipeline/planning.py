@@ -101,12 +101,14 @@ def _run_padded(g, params: Params, config: ColonyConfig, key, progress, timing: 
     sizes = [chunk] * (n // chunk) + ([n % chunk] if n % chunk else [])
     t = time.perf_counter()
     before = CacheEvents.snapshot()
-    init = jax.jit(lambda gg, pp, kk: colony.init(gg, pp, config, kk)).lower(g, params, key).compile()
+    # each program through the compile cache (its traced form on disk too): a warm command traces none
+    init = compile_cache.compiled(("colony-init", config), jax.jit(lambda gg, pp, kk: colony.init(gg, pp, config, kk)),
+                                  (g, params, key))
     state = init(g, params, key)
-    runs = {c: jax.jit(functools.partial(colony.run, config=config, n_iters=c)).lower(g, params, state).compile()
+    runs = {c: compile_cache.compiled(("colony-run", config, c),
+                                      jax.jit(functools.partial(colony.run, config=config, n_iters=c)), (g, params, state))
             for c in set(sizes)}
-    timing["compile_s"] = time.perf_counter() - t
-    timing["compile_cache"] = CacheEvents.verdict(before)
+    compile_s = time.perf_counter() - t
     t = time.perf_counter()
     metrics, done = [], 0
     for c in sizes:
@@ -116,9 +118,16 @@ def _run_padded(g, params: Params, config: ColonyConfig, key, progress, timing: 
         best = float(m.best_length[-1])
         progress(f"colony iteration {done}/{n}, best {best:.2f} px" if math.isfinite(best)
                  else f"colony iteration {done}/{n}, no path yet")
-    metrics = jax.tree.map(lambda *xs: jnp.concatenate(xs), *metrics)
-    out = jax.block_until_ready(jax.jit(colony.result)(g, state, metrics))
-    timing["run_s"] = time.perf_counter() - t
+    metrics = jax.tree.map(lambda *xs: jnp.asarray(np.concatenate([np.asarray(x) for x in xs])), *metrics)
+    run_s = time.perf_counter() - t
+    t = time.perf_counter()
+    final = compile_cache.compiled(("colony-result", config), jax.jit(colony.result), (g, state, metrics))
+    compile_s += time.perf_counter() - t
+    timing["compile_s"] = compile_s
+    timing["compile_cache"] = CacheEvents.verdict(before)
+    t = time.perf_counter()
+    out = jax.block_until_ready(final(g, state, metrics))
+    timing["run_s"] = run_s + time.perf_counter() - t
     return out
 
 
