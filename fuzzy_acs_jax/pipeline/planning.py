@@ -18,34 +18,30 @@ import time
 from typing import Callable
 
 import jax
-import jax.numpy as jnp
 import numpy as np
 
-from .. import colony
 from .. import maps as maps_lib
-from ..colony import COSTS, ColonyConfig, Params, check_problem_fits, check_seed, edge_cost, get_preset, make_solver
+from ..colony import COSTS, ColonyConfig, Params, check_problem_fits, check_seed, edge_cost, get_preset
 from ..exact import optimal_path, refine_path, turn_optimum
 from ..graph import (
     Problem,
     ProblemError,
-    bucket_shape,
     build_problem,
     check_contact,
     check_memory,
     check_nodes,
     derived_settings,
     fewest_moves,
-    graph_shape,
-    pad_graph,
     path_cost,
     round_shape,
 )
 from ..graph.base import MapBase, base_key
 from ..graph.checks import _check_clear_local, _check_point, _check_settings
 from ..maps import check_resolution, default_robot_radius, with_resolution
-from ..util import CacheEvents, check_type, compile_cache, source_digest
+from ..util import check_type, source_digest
 from . import closed_loop as closed_loop_lib
 from .closed_loop import ClosedLoop, LoopParams
+from .colony_runs import run_colony
 from .planner import cached_base, graph_cache_dir
 from .results import PlanResult
 
@@ -68,68 +64,6 @@ MAP_COLONY_PRESETS = ("default",)
 
 #: From this many pixels a planner tells its progress callback the build's estimate first.
 BIG_MAP_PIXELS = 4_000_000
-
-#: Above this many candidate evaluations (iterations x ants x cap x slots) a plan with a progress
-#: callback runs its iterations in chunks and reports after each (about a second of work here).
-CHUNKED_WORK = 5e7
-
-
-def _run_colony(problem: Problem, params: Params, config: ColonyConfig, key, progress, timing: dict):
-    """One colony, on the graph padded to its size class (:func:`graph.bucket_shape`, quarter
-    octaves: a map of a similar size reuses the compiled program; padding is inert, tested); in
-    chunks of iterations with a report after each when the run is long. The pheromone comes back
-    at the graph's own shape."""
-    n, k = problem.graph.nbr.shape
-    shape = bucket_shape([graph_shape(problem.graph)], "quarter")
-    out = _run_padded(pad_graph(problem.graph, shape) if shape[:2] != (n, k) else problem.graph,
-                      params, config, key, progress, timing)
-    return out._replace(tau=out.tau[:n, :k])
-
-
-def _run_padded(g, params: Params, config: ColonyConfig, key, progress, timing: dict):
-    work = config.n_iters * config.n_ants * config.max_steps * g.nbr.shape[1]
-    if progress is None or work < CHUNKED_WORK or config.n_iters < 10:
-        compiled = compile_cache.compiled(("colony", config), make_solver(config), (g, params, key), timing)
-        t = time.perf_counter()
-        out = jax.block_until_ready(compiled(g, params, key))
-        timing["run_s"] = time.perf_counter() - t
-        return out
-    # the same iterations, a tenth at a time (at most two programs: the chunk and the rest);
-    # the same bits as one call (tested)
-    n = config.n_iters
-    chunk = -(-n // 10)
-    sizes = [chunk] * (n // chunk) + ([n % chunk] if n % chunk else [])
-    t = time.perf_counter()
-    before = CacheEvents.snapshot()
-    # each program through the compile cache (its traced form on disk too): a warm command traces none
-    init = compile_cache.compiled(("colony-init", config), jax.jit(lambda gg, pp, kk: colony.init(gg, pp, config, kk)),
-                                  (g, params, key))
-    state = init(g, params, key)
-    runs = {c: compile_cache.compiled(("colony-run", config, c),
-                                      jax.jit(functools.partial(colony.run, config=config, n_iters=c)), (g, params, state))
-            for c in set(sizes)}
-    compile_s = time.perf_counter() - t
-    t = time.perf_counter()
-    metrics, done = [], 0
-    for c in sizes:
-        state, m = runs[c](g, params, state)
-        metrics.append(m)
-        done += c
-        best = float(m.best_length[-1])
-        progress(f"colony iteration {done}/{n}, best {best:.2f} px" if math.isfinite(best)
-                 else f"colony iteration {done}/{n}, no path yet")
-    metrics = jax.tree.map(lambda *xs: jnp.asarray(np.concatenate([np.asarray(x) for x in xs])), *metrics)
-    run_s = time.perf_counter() - t
-    t = time.perf_counter()
-    final = compile_cache.compiled(("colony-result", config), jax.jit(colony.result), (g, state, metrics))
-    compile_s += time.perf_counter() - t
-    timing["compile_s"] = compile_s
-    timing["compile_cache"] = CacheEvents.verdict(before)
-    t = time.perf_counter()
-    out = jax.block_until_ready(final(g, state, metrics))
-    timing["run_s"] = run_s + time.perf_counter() - t
-    return out
-
 
 def check_refine(refine) -> str | None:
     """The refinement mode of ``refine=`` (None = off), or ValueError naming the allowed values."""
@@ -190,7 +124,7 @@ def plan_problem(problem: Problem, params: Params, config: ColonyConfig, *, seed
         out, base_cost, loop_info = closed_loop_lib.run(problem, params, config, closed_loop, seed, timing)
     else:
         report("compiling and running the colony")
-        out = jax.device_get(_run_colony(problem, params, config, jax.random.key(int(seed)), progress, timing))
+        out = jax.device_get(run_colony(problem, params, config, jax.random.key(int(seed)), progress, timing))
     success = bool(out.success)
     if success:
         m = int(out.n_moves)

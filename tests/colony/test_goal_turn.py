@@ -133,7 +133,7 @@ def test_plan_through_a_one_pixel_door_needs_the_connected_node_set():
     assert joined.success and joined.problem.joined and joined.gap_percent >= -1e-6
     auto = planning.plan(_door_map(), (4, 20), (20, 20), **kw)  # the default on a map of one's own
     # two rooms and a door: few corners, so the corner node set, its corners at the door's jambs
-    assert auto.problem.nodes == "corners" and auto.problem.chosen == {"nodes": "corners"}
+    assert auto.problem.nodes == "corners" and auto.problem.chosen == {"nodes": "corners", "n_ants": 20}
     assert auto.success and auto.problem.joined and auto.gap_percent >= -1e-6
     assert auto.optimal_length <= joined.optimal_length * (1 + 1e-6)
     wp = np.asarray(joined.waypoints)

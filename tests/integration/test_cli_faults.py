@@ -115,10 +115,14 @@ def test_sigint_and_sigterm_end_a_study_with_one_line_and_whole_chunks(tmp_path)
         procs[sig] = (out, subprocess.Popen([sys.executable, "-m", "fuzzy_acs_jax.cli", "study", "run", spec,
                                              "--out", str(out), "--memory-gb", "0.00001", "--quiet"], env=env,
                                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True))
-    for sig, (out, proc) in procs.items():
-        deadline = time.monotonic() + 240
-        while not list(out.glob("chunk-*.parquet")) and time.monotonic() < deadline and proc.poll() is None:
-            time.sleep(0.05)
+    pending, deadline = dict(procs), time.monotonic() + 240
+    while pending and time.monotonic() < deadline:  # each signalled once its own first chunk is written
+        for sig, (out, proc) in list(pending.items()):
+            if list(out.glob("chunk-*.parquet")) or proc.poll() is not None:
+                proc.send_signal(sig)
+                del pending[sig]
+        time.sleep(0.02)
+    for sig, (_, proc) in pending.items():
         proc.send_signal(sig)
     for sig, (out, proc) in procs.items():
         stdout, stderr = proc.communicate(timeout=120)

@@ -87,10 +87,10 @@ def test_unreachable_goal_plan_is_a_result():
 
 def test_plan_with_progress_reports_and_gives_the_same_result(monkeypatch):
     """A long run reports every tenth of its iterations in chunks; the chunks give the same bits."""
-    from fuzzy_acs_jax.pipeline import planning as planner
+    from fuzzy_acs_jax.pipeline import colony_runs
 
     whole = fa.plan(preset="default", seed=2, n_iters=10)  # the program of the plans above (n_iters=10)
-    monkeypatch.setattr(planner, "CHUNKED_WORK", 0)
+    monkeypatch.setattr(colony_runs, "CHUNKED_WORK", 0)
     said = []
     chunked = fa.plan(preset="default", seed=2, n_iters=10, progress=said.append)  # 10 chunks of 1
     assert [s for s in said if s.startswith("colony iteration")][-1].startswith("colony iteration 10/10")
