@@ -80,3 +80,4 @@ def _run_padded(g, params: Params, config: ColonyConfig, key, progress, timing: 
     return out
 
 
+_run_colony = run_colony  # its name in 0.1 (fuzzy_acs_jax.planner)

@@ -408,9 +408,8 @@ def _plan_on(planner: Planner, start, goal, *, cost: str = "length", preset: str
     pre = get_preset(preset, prob, cost=cost)
     params = pre.params.replace(**values)
     changes = {k: v for k, v in (("n_ants", n_ants), ("n_iters", n_iters), ("max_steps", max_steps)) if v is not None}
-    budget = {}
-    if not planner.builtin and preset in MAP_COLONY_PRESETS and closed_loop is None:  # MAP_COLONY
-        budget = {k: v for k, v in MAP_COLONY.items() if k not in changes}
+    budget = map_colony(planner, preset, closed_loop, changes)
+    if budget:
         changes.update(budget)
         prob = dataclasses.replace(prob, chosen={**(prob.chosen or {}), **budget})
     if max_steps is None:  # the preset's cap, up to its size class: a similar query reuses the program
@@ -424,6 +423,15 @@ def _plan_on(planner: Planner, start, goal, *, cost: str = "length", preset: str
                       graph_cached=float(planner.timing.get("base_source") in ("memory", "disk")),
                       total_s=time.perf_counter() - t1)
     return res
+
+
+def map_colony(planner: Planner, preset: str, closed_loop, given: dict) -> dict:
+    """The part of :data:`MAP_COLONY` a query on ``planner`` takes: off the built-in map, under a
+    preset of :data:`MAP_COLONY_PRESETS` and without the closed loop, the budget settings not in
+    ``given`` (the query's own n_ants / n_iters / max_steps); else none."""
+    if planner.builtin or preset not in MAP_COLONY_PRESETS or closed_loop is not None:
+        return {}
+    return {k: v for k, v in MAP_COLONY.items() if k not in given}
 
 
 #: plan()'s keyword defaults, the one declaration of the planning options (navigate() and the CLI

@@ -42,7 +42,7 @@ MOVED = {
                  "util.records",),
     "optimum": ("exact.optimum", "graph.types", "graph.distances",),
     "params": ("colony.params", "util.checks",),
-    "planner": ("pipeline.planning", "colony.params", "util.compile_cache", "pipeline.closed_loop", "colony.types",
+    "planner": ("pipeline.planning", "pipeline.colony_runs", "colony.params", "util.compile_cache", "pipeline.closed_loop", "colony.types",
                 "exact.optimum", "pipeline.results", "graph.types", "exact.refine", "exact.turn_aware",
                 "maps.resolution", "graph.build", "graph.geometry", "graph.checks", "colony.acs", "colony.attract",
                 "graph.distances", "util.records", "colony.presets", "graph.paths", "plotting",),

@@ -96,12 +96,12 @@ def test_a_collision_summary_starts_with_collision():
 
 
 def _spec(tmp_path):
-    """A study of 60 one-colony chunks of 300 iterations (a signal lands mid-run)."""
+    """A study of 60 one-colony chunks of 3000 iterations (a signal lands mid-run)."""
     rows = np.zeros((30, 30), int)
     rows[5:25, 14:16] = 1
     np.savetxt(tmp_path / "a.txt", rows, fmt="%d")
     (tmp_path / "spec.toml").write_text(
-        'name = "sig"\npreset = "acs1997"\nseeds = 60\n[config]\nn_iters = 300\nn_ants = 4\n'
+        'name = "sig"\npreset = "acs1997"\nseeds = 60\n[config]\nn_iters = 3000\nn_ants = 4\n'
         '[[query]]\nmap = "a.txt"\nstart = [2, 27]\ngoal = [27, 2]\nspacing = 2\nradius = 8\n')
     return str(tmp_path / "spec.toml")
 

@@ -161,26 +161,27 @@ def test_derived_settings_and_the_memory_budget():
 
 def test_map_colony_budget_off_the_built_in_map():
     """Off the built-in map the default preset runs MAP_COLONY's ants and iterations where they are
-    not given (and says so); a given one is kept, the other still chosen; the thesis preset keeps
-    its own; the run is the colony of those settings on the same problem, bit for bit."""
+    not given (and says so); a given one is kept, the other still chosen; the built-in map, the
+    other presets and the closed loop keep their own; the run is the colony of those settings on
+    the same problem, bit for bit."""
     from fuzzy_acs_jax import get_preset, plan_problem
-    from fuzzy_acs_jax.pipeline.planning import MAP_COLONY
+    from fuzzy_acs_jax.pipeline import ClosedLoop
+    from fuzzy_acs_jax.pipeline.planning import MAP_COLONY, map_colony
 
     m = random_map(48, 48, 0.15, seed=2)
     p = Planner(m, robot_radius=0, graph_cache=False)
+    assert map_colony(p, "default", None, {}) == MAP_COLONY and MAP_COLONY != {"n_ants": 10, "n_iters": 100}
+    assert map_colony(p, "default", None, {"n_iters": 7}) == {"n_ants": MAP_COLONY["n_ants"]}
+    assert map_colony(p, "thesis", None, {}) == map_colony(p, "safe", None, {}) == {}
+    assert map_colony(p, "default", ClosedLoop(), {}) == {}
+    assert map_colony(Planner(graph_cache=False), "default", None, {}) == {}
     s, g = _free(m, (2, 2)), _free(m, (45, 45))
     r = p.plan(s, g, seed=3)
-    assert (r.config.n_ants, r.config.n_iters) == (MAP_COLONY["n_ants"], MAP_COLONY["n_iters"]) != (10, 100)
+    assert (r.config.n_ants, r.config.n_iters) == (MAP_COLONY["n_ants"], MAP_COLONY["n_iters"])
     assert {k: r.problem.chosen[k] for k in MAP_COLONY} == MAP_COLONY
     assert f"ants {MAP_COLONY['n_ants']}, iterations {MAP_COLONY['n_iters']}" in r.summary()
-    pre = get_preset("default", r.problem)
-    again = plan_problem(r.problem, pre.params, r.config, seed=3)
+    again = plan_problem(r.problem, get_preset("default", r.problem).params, r.config, seed=3)
     assert again.length == r.length and np.array_equal(again.waypoints, r.waypoints)
-    given = p.plan(s, g, seed=3, n_iters=7)
-    assert (given.config.n_ants, given.config.n_iters) == (MAP_COLONY["n_ants"], 7)
-    assert "n_iters" not in given.problem.chosen and given.problem.chosen["n_ants"] == MAP_COLONY["n_ants"]
-    thesis = p.plan(s, g, preset="thesis", seed=3, n_iters=2)
-    assert thesis.config.n_ants == 10 and "n_ants" not in thesis.problem.chosen
 
 
 def test_local_clearance_check_equals_the_distance_field_one():
