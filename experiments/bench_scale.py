@@ -151,17 +151,33 @@ def cases(args, folder):
     return out
 
 
+#: Runs a command and reports (exit code, peak RSS KB, wall s) of it alone. A child's ru_maxrss
+#: starts from its parent's RSS at the fork (Linux carries the old image's high-water mark across
+#: exec), so the command is started from this small interpreter, not from the benchmark's own
+#: process (whose maps and Dijkstra graphs would count as the command's).
+_WRAP = ("import os, subprocess, sys, time\n"
+         "t = time.perf_counter()\n"
+         "p = subprocess.Popen(sys.argv[1:], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)\n"
+         "err = p.stderr.read()\n"
+         "_, status, usage = os.wait4(p.pid, 0)\n"
+         "wall = time.perf_counter() - t\n"
+         "sys.stderr.buffer.write(err)\n"
+         "print(os.waitstatus_to_exitcode(status), usage.ru_maxrss, wall)\n")
+
+
+def _spawn(cmd, env):
+    """(exit code, wall s from the command's start, peak RSS GB, stderr) of one command as a fresh process."""
+    out = subprocess.run([sys.executable, "-c", _WRAP, *cmd], env=env, capture_output=True, text=True)
+    code, rss_kb, wall = out.stdout.split()
+    return int(code), float(wall), int(rss_kb) / 2 ** 20, out.stderr
+
+
 def _run(cmd, env):
-    """(wall s, peak RSS GB, JSON) of one command as a fresh process."""
-    t = time.perf_counter()
-    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    _, status, usage = os.wait4(proc.pid, 0)
-    wall = time.perf_counter() - t
-    err = proc.stderr.read().decode()
-    proc.stderr.close()
-    if os.waitstatus_to_exitcode(status) != 0:
+    """(wall s, peak RSS GB) of one command as a fresh process; an error names the command."""
+    code, wall, rss, err = _spawn(cmd, env)
+    if code != 0:
         raise RuntimeError(f"{' '.join(cmd)} failed: {err[-2000:]}")
-    return wall, usage.ru_maxrss / 2 ** 20
+    return wall, rss
 
 
 def measure(case, folder, i):
@@ -220,16 +236,10 @@ def bad_input(folder, size: int, seed: int):
     rows = []
     for what, tail in todo:
         env = dict(os.environ, FUZZY_ACS_COMPILE_CACHE=os.path.join(folder, "cache-bad"))
-        t = time.perf_counter()
-        proc = subprocess.Popen([sys.executable, "-m", "fuzzy_acs_jax.cli", "plan", path, *tail],
-                                env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-        _, status, usage = os.wait4(proc.pid, 0)
-        wall = time.perf_counter() - t
-        err = proc.stderr.read().decode().strip().splitlines()
-        proc.stderr.close()
+        code, wall, rss, err = _spawn([sys.executable, "-m", "fuzzy_acs_jax.cli", "plan", path, *tail], env)
+        err = err.strip().splitlines()
         line = next((x for x in err if "error" in x.lower()), err[-1] if err else "")
-        rows.append((what, os.waitstatus_to_exitcode(status), f"{wall:.2f}", f"{usage.ru_maxrss / 2 ** 20:.2f}",
-                     line.replace("|", "/")[:240]))
+        rows.append((what, code, f"{wall:.2f}", f"{rss:.2f}", line.replace("|", "/")[:240]))
     return rows
 
 
