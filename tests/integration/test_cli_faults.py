@@ -96,14 +96,21 @@ def test_a_collision_summary_starts_with_collision():
 
 
 def _spec(tmp_path):
-    """A study of 60 one-colony chunks of 3000 iterations (a signal lands mid-run)."""
+    """A study of 60 one-colony chunks of 300 iterations (a signal lands mid-run)."""
     rows = np.zeros((30, 30), int)
     rows[5:25, 14:16] = 1
     np.savetxt(tmp_path / "a.txt", rows, fmt="%d")
     (tmp_path / "spec.toml").write_text(
-        'name = "sig"\npreset = "acs1997"\nseeds = 60\n[config]\nn_iters = 3000\nn_ants = 4\n'
+        'name = "sig"\npreset = "acs1997"\nseeds = 60\n[config]\nn_iters = 300\nn_ants = 4\n'
         '[[query]]\nmap = "a.txt"\nstart = [2, 27]\ngoal = [27, 2]\nspacing = 2\nradius = 8\n')
     return str(tmp_path / "spec.toml")
+
+
+def _interactive():
+    """The child's SIGINT as in a terminal: a suite started in the background (``cmd &`` in a
+    script) ignores SIGINT, every process under it inherits that, and Python then installs no
+    KeyboardInterrupt handler."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def test_sigint_and_sigterm_end_a_study_with_one_line_and_whole_chunks(tmp_path):
@@ -114,7 +121,8 @@ def test_sigint_and_sigterm_end_a_study_with_one_line_and_whole_chunks(tmp_path)
         out = tmp_path / f"s{int(sig)}"
         procs[sig] = (out, subprocess.Popen([sys.executable, "-m", "fuzzy_acs_jax.cli", "study", "run", spec,
                                              "--out", str(out), "--memory-gb", "0.00001", "--quiet"], env=env,
-                                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True))
+                                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                            preexec_fn=_interactive))
     pending, deadline = dict(procs), time.monotonic() + 240
     while pending and time.monotonic() < deadline:  # each signalled once its own first chunk is written
         for sig, (out, proc) in list(pending.items()):
