@@ -218,7 +218,8 @@ def bad_input_cases(folder, size: int, seed: int):
     path = maps.save_ros_yaml(os.path.join(folder, f"office-{size}-s{seed}.yaml"), m)
     rr = maps.default_robot_radius(m)
     s, g = _far_pair(m, rr)
-    wall = np.argwhere(m.occupied)[len(np.argwhere(m.occupied)) // 2][::-1]
+    blocked = np.argwhere(m.occupied)
+    wall = blocked[len(blocked) // 2][::-1]
     free = ~m.occupied
     tight = np.argwhere(free & maps.inflate(m.occupied, rr))[0][::-1]  # free, but the robot does not fit
     xy = lambda p: [str(int(v)) for v in p]  # noqa: E731

@@ -9,6 +9,7 @@ from ..colony import COSTS, PRESETS
 from ..dynamic import REPLANNERS, TRIGGERS
 from ..graph import NODE_CHOICES
 from ..pipeline import PLAN_DEFAULTS
+from ..pipeline.planning import MAP_COLONY
 from ..pursuit import NAVIGATE_PURSUIT, THESIS_PURSUIT
 from ..util import help_text
 from .help import (
@@ -184,11 +185,11 @@ def _add_planning_args(p, preset: str = _D["preset"]):
                    help=f"named settings (default: {preset}; safe: the default under the clearance cost, paths that "
                         "keep off the obstacles)")
     p.add_argument("--ants", type=_positive_int("--ants"),
-                   help="ants per iteration, >= 1 (default: the preset's 10; 20 under the default preset on any map "
-                        "but the built-in one)")
+                   help=f"ants per iteration, >= 1 (default: the preset's 10; {MAP_COLONY['n_ants']} under the default "
+                        "preset on any map but the built-in one)")
     p.add_argument("--iters", type=_positive_int("--iters"),
-                   help="iterations, >= 1 (default: the preset's 100; 20 under the default preset on any map but the "
-                        "built-in one)")
+                   help=f"iterations, >= 1 (default: the preset's 100; {MAP_COLONY['n_iters']} under the default preset "
+                        "on any map but the built-in one)")
     p.add_argument("--max-steps", type=_int_in("--max-steps", 1, MAX_STEPS_LIMIT,
                                                 " (a path never needs more moves than the lattice has nodes)"),
                    help=f"waypoint cap: moves per ant, 1 to {MAX_STEPS_LIMIT} (preset rule: max(10, 2h + 2), "

@@ -178,9 +178,9 @@ def _cost_to_go_host(nbr, step_len, goal: int) -> np.ndarray:
         tree = step32[reached, slot]
         # d[v] = fl(tree[v] + d[parent]) from the goal down, a tree level at a time (the same f32
         # sums as node by node in Dijkstra's order: each needs only its parent's)
-        depth = _tree_depth(pred, reached, n)
-        by_level = np.argsort(depth[reached], kind="stable")
-        bounds_l = np.searchsorted(depth[reached][by_level], np.arange(1, int(depth[reached].max(initial=0)) + 2))
+        depth = _tree_depth(pred, reached, n)[reached]
+        by_level = np.argsort(depth, kind="stable")
+        bounds_l = np.searchsorted(depth[by_level], np.arange(1, int(depth.max(initial=0)) + 2))
         for lo_, hi_ in zip(bounds_l[:-1].tolist(), bounds_l[1:].tolist()):
             e = by_level[lo_:hi_]
             d[reached[e]] = tree[e] + d[p[e]]
